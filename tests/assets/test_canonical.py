@@ -75,3 +75,28 @@ def test_size_and_up_errors_name_the_option() -> None:
     with pytest.raises(ConfigError, match="--up: 'sideways' is not one of"):
         parse_up("sideways")
     np.testing.assert_allclose(parse_up("0,0,-2"), (0, 0, -1))
+
+
+def _egg() -> trimesh.Trimesh:
+    """A lemon-like body: 45 x 40 x 40 mm, one end fuller, a low-poly surface (a nearly
+    round body whose smallest box turns by degrees for a 1 % change of volume)."""
+    egg = trimesh.creation.icosphere(subdivisions=2, radius=1.0)
+    v = np.asarray(egg.vertices).copy()
+    v[:, 0] *= 1.0 + 0.08 * (v[:, 0] > 0) * v[:, 0] ** 2  # the fuller end along +x
+    v *= 1.0 + 0.015 * np.random.default_rng(0).standard_normal((len(v), 1))  # a lumpy peel
+    v *= (0.0225, 0.020, 0.020)
+    return trimesh.Trimesh(v, egg.faces)
+
+
+def test_up_candidates_of_a_rounded_body_turn_with_the_body() -> None:
+    """The candidates, taken back into the body's frame, are the same at any rotation: a
+    local box search from a rotation-dependent start gave different sides."""
+    egg = _egg()
+    back = []
+    for seed in (3, 4, 5):
+        R = trimesh.transformations.random_rotation_matrix(np.random.default_rng(seed).random(3))
+        mesh = egg.copy().apply_transform(R)
+        back.append(np.array([R[:3, :3].T @ c.axis for c in up_candidates(mesh)]))
+    for other in back[1:]:
+        cos = np.abs(np.sum(back[0] * other, axis=1))
+        assert np.all(cos > np.cos(np.radians(2.0))), np.degrees(np.arccos(np.clip(cos, -1, 1)))

@@ -126,24 +126,36 @@ def _candidate_axes(solid: trimesh.Trimesh) -> np.ndarray:
 
 
 def _tightest_box_near(points: np.ndarray, axes: np.ndarray) -> np.ndarray:
-    """The axes (3, 3 rows) of the smallest-volume box around ``points`` (N, 3) in the
-    neighbourhood of ``axes``: a local search over small rotations (a lemon's nub tilts its
-    principal axis about 15 deg off the axis its bounding box is tightest along)."""
+    """The axes (3, 3 rows) of the smallest-volume box around ``points`` (N, 3) whose first
+    axis lies within 20 deg of ``axes[0]`` (a lemon's nub tilts its principal axis about
+    15 deg off the axis its bounding box is tightest along), at any spin about it.
+
+    A grid over the tilt and the spin, then a local search from its best: a nearly round
+    body's box volume varies by 1 % over the spin, so a local search alone ended where it
+    started, and the result turned with the mesh (10 or 15 deg off the same lemon's side)."""
     from scipy.optimize import minimize
 
     centred = points - points.mean(axis=0)
+    lim = np.radians(20.0)
+
+    def turned(r: np.ndarray) -> np.ndarray:
+        """axes turned by the rotation vector r = (spin about axes[0], tilt about axes[1], axes[2])."""
+        R = np.eye(3)
+        for angle, axis in zip(r, axes, strict=True):
+            R = trimesh.transformations.rotation_matrix(float(angle), axis)[:3, :3] @ R
+        return (R @ axes.T).T
 
     def volume(r: np.ndarray) -> float:
-        R = trimesh.transformations.rotation_matrix(float(np.linalg.norm(r)), r if np.any(r) else (0, 0, 1))[:3, :3]
-        p = centred @ (R @ axes.T)
+        p = centred @ turned(r).T
         return float(np.prod(p.max(axis=0) - p.min(axis=0)))
 
-    # Within +-20 deg about each axis: a nearly round body has boxes almost as tight anywhere.
-    lim = np.radians(20.0)
-    best = minimize(volume, np.zeros(3), method="Powell", bounds=[(-lim, lim)] * 3, options={"xtol": 1e-4})
-    r = best.x if best.fun < volume(np.zeros(3)) else np.zeros(3)
-    R = trimesh.transformations.rotation_matrix(float(np.linalg.norm(r)), r if np.any(r) else (0, 0, 1))[:3, :3]
-    return (R @ axes.T).T
+    spins = np.radians(np.arange(0.0, 90.0, 5.0))  # a box repeats every quarter turn
+    tilts = np.radians(np.arange(-20.0, 20.1, 5.0))
+    grid = np.array(np.meshgrid(spins, tilts, tilts, indexing="ij")).reshape(3, -1).T
+    start = grid[int(np.argmin([volume(r) for r in grid]))]
+    bounds = [(start[0] - np.radians(5.0), start[0] + np.radians(5.0)), (-lim, lim), (-lim, lim)]
+    best = minimize(volume, start, method="Powell", bounds=bounds, options={"xtol": 1e-4})
+    return turned(best.x if best.fun < volume(start) else start)
 
 
 def up_candidates(mesh: trimesh.Trimesh) -> list[UpCandidate]:
