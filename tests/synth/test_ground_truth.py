@@ -113,3 +113,19 @@ def test_tracker_noise_has_the_stated_size_and_is_correlated() -> None:
     assert 0.0015 < np.sqrt(np.mean(dp**2)) < 0.0045
     assert 1.0 < np.sqrt(np.mean(dr**2)) < 3.0
     assert noisy.hand_theta is None and clean.hand_theta is not None
+
+
+@pytest.mark.parametrize("task", ["bottle_from_rack", "can_on_plate"])
+def test_the_reach_starts_behind_the_pre_grasp_along_the_approach(task: str) -> None:
+    """The hand starts on the side its approach comes from (a rack's open front): the start
+    lies at least START_BEHIND_M behind the pre-grasp along the approach, for every seed."""
+    from warped.synth.human_motion import START_BEHIND_M
+
+    for seed in range(3):
+        gt = cached_gt(task, seed)
+        T_bc = gt.T_base_capture
+        hand = gt.hand_t @ T_bc[:3, :3].T + T_bc[:3, 3]  # (T, 3), base frame
+        start = hand[int(np.flatnonzero(gt.phase == "reach")[0])]
+        pre = hand[int(np.flatnonzero(gt.phase == "reach")[-1])]  # the last reach frame: the pre-grasp to 1 mm
+        behind = float((pre - start) @ gt.approach_base)
+        assert behind >= START_BEHIND_M - 1e-3, f"{task} seed {seed}: the start is {behind:.3f} m behind"

@@ -43,6 +43,8 @@ SAME_DIRECTION_COS = 0.7
 #: (``ContactConfig``: 2 mm or 1 deg per frame), so a corner never reads as a rest.
 MIN_STEP_M, MIN_STEP_RAD = 0.003, np.deg2rad(1.5)
 #: Durations of a person's moves, s (issue 12: reaches 0.6-1.5 s).
+#: The reach starts at least this far behind the pre-grasp along the approach, m.
+START_BEHIND_M = 0.05
 REACH_S, APPROACH_S, CLOSE_S, OPEN_S = (0.6, 1.5), (0.4, 0.8), (0.25, 0.45), (0.25, 0.45)
 HOVER_S, HOLD_S, SETTLE_S = (0.0, 0.3), (0.1, 0.35), (0.1, 0.3)
 #: Share of demos with an in-hand slip, and its size, m.
@@ -202,7 +204,9 @@ def human_motion(
     G_pre[:3, 3] = G_grasp[:3, 3] - back * approach
     # Start beside the body (toward -x, the person), on the side the approach comes from.
     offset = np.array([rng.uniform(-0.30, -0.18), rng.uniform(-0.20, 0.05), rng.uniform(0.05, 0.15)])
-    offset -= max(0.0, float(offset @ -approach) + 0.05) * -approach
+    # At least START_BEHIND_M behind the pre-grasp along the approach, so the reach comes
+    # from the side the approach does (a rack's open front, not through its side).
+    offset -= max(0.0, float(offset @ approach) + START_BEHIND_M) * approach
     G_start = make_pose(so3_exp(rng.normal(size=3) * np.deg2rad(15.0)) @ G_pre[:3, :3], G_pre[:3, 3] + offset)
     bump = np.cross(approach, [0.0, 0.0, 1.0])
     bump = bump / np.linalg.norm(bump) if np.linalg.norm(bump) > 1e-6 else np.array([0.0, 1.0, 0.0])
