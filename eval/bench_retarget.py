@@ -211,15 +211,19 @@ def report(rows: list[dict], group: str, tasks: list[str]) -> None:
         ".0f",
         "%",
     )
-    figure(
-        f"[{group}] non-reproducible rejected, clean",
-        _pct(nonrep, lambda r: not r.get("clean_accepted")),
-        ">=",
-        90.0,
-        ".0f",
-        "%",
-    )
-    print(f"   [{group}] non-reproducible rejected, noisy: {_pct(nonrep, lambda r: not r.get('noisy_accepted')):.0f}%")
+    if nonrep:
+        figure(
+            f"[{group}] non-reproducible rejected, clean",
+            _pct(nonrep, lambda r: not r.get("clean_accepted")),
+            ">=",
+            90.0,
+            ".0f",
+            "%",
+        )
+        noisy = _pct(nonrep, lambda r: not r.get("noisy_accepted"))
+        print(f"   [{group}] non-reproducible rejected, noisy: {noisy:.0f}%")
+    else:  # no figure (neither PASS nor FAIL) where these seeds drew no such grasp
+        print(f"   [{group}] non-reproducible rejected: no non-reproducible grasp among these seeds")
     times = [r[k] for r in rows for k in ("clean_time_s", "noisy_time_s") if k in r]
     figure(
         f"[{group}] retargeting time (median, 2 workers)",

@@ -126,3 +126,41 @@ def test_the_errors_reported_after_the_last_iteration_are_those_of_the_returned_
     assert pos_err == pytest.approx(np.linalg.norm(target[:3, 3] - T[:3, 3]), rel=1e-9, abs=1e-12)
     assert rot_err == pytest.approx(rotation_angle(T[:3, :3], target[:3, :3]), rel=1e-6, abs=1e-9)
     assert pos_err > 1e-3  # two iterations do not get there: the case this test is about
+
+
+def test_a_motion_through_the_shoulder_singularity_stays_within_the_arms_limits(controller) -> None:
+    """A retargeted wipe (wipe_brush seed 1000, its first 240 frames, from home) carries
+    joint2 through 0, where joints 1 and 3 align: solved frame by frame with the seed held,
+    joints 1, 3, 5 and 7 swing past the xArm7's limits; with the frames' times the seed
+    moves in the null space away from joint2 = 0 first, and the same TCP path stays within
+    them."""
+    from pathlib import Path
+
+    from warped.twin.limits import XARM7_LIMITS, servo_targets
+
+    case = np.load(Path(__file__).with_name("shoulder_crossing.npz"))
+    T, t, q0 = case["T_tcp"], case["t"], case["q0"]
+    plain = CartesianController(controller.model, robot.ARM_JOINTS, robot.TCP_SITE, IKConfig(singular_joints=()))
+    peaks = {}
+    for name, ik in (("held", plain.solve_trajectory(T, q0)), ("moved", controller.solve_trajectory(T, q0, t))):
+        assert ik.reached.all() and not ik.jump.any(), name
+        servo = servo_targets(t, ik.q, 50.0)
+        inner = servo.t < t[-1] - 0.1  # the cut segment's last frame stops the arm dead
+        peaks[name] = (
+            float(np.abs(servo.acceleration())[inner].max() / XARM7_LIMITS.joint_accel),
+            float(np.abs(servo.velocity()).max() / XARM7_LIMITS.joint_speed),
+        )
+    assert peaks["held"][0] > 3.0, peaks  # the case still crosses the singularity the hard way
+    assert peaks["moved"][0] < 1.0 and peaks["moved"][1] < 1.0, peaks
+
+
+def test_self_motion_keeps_the_tcp_and_leaves_a_posture_outside_the_margin(controller) -> None:
+    q = robot.HOME_QPOS.copy()
+    q[1] = 0.05  # joint2 inside the 0.3 rad margin
+    moved = controller.away_from_singularities(q, 1.0 / 30.0)
+    assert moved[1] > q[1] + 1e-5  # pushed away from joint2 = 0, on its own side
+    T_a, T_b = controller.site_pose(q), controller.site_pose(moved)
+    assert np.linalg.norm(T_a[:3, 3] - T_b[:3, 3]) < 1e-3 and rotation_angle(T_a[:3, :3], T_b[:3, :3]) < 2e-3
+    np.testing.assert_array_equal(controller.away_from_singularities(robot.HOME_QPOS, 1.0 / 30.0), robot.HOME_QPOS)
+    with pytest.raises(ConfigError, match="singular_joints"):
+        CartesianController(controller.model, robot.ARM_JOINTS, robot.TCP_SITE, IKConfig(singular_joints=(7,)))

@@ -46,6 +46,20 @@ class IKConfig:
             ``pos_tol_m`` / ``rot_tol_rad`` (or the error stops falling). Stopping at the
             tolerance itself holds the joints still while a slow target drifts within it,
             then jumps: a staircase whose steps the servos would be sent as accelerations.
+        singular_joints: 0-based indices of the joints whose zero is a singularity to keep
+            away from: the xArm7's joint2 (the shoulder: joints 1 and 3 align). Near it the
+            split of a motion between the aligned joints is ill-conditioned: a wiping
+            motion through joint2 = 0 swung joints 1, 3, 5 and 7 at 2.9-7.6 rad/s and
+            110-128 rad/s^2 (wipe_brush seed 1000) while the TCP moved at 0.15 m/s; with
+            the self-motion below, 1.6 rad/s and 7.6 rad/s^2. Not joint6 (the wrist: joints
+            5 and 7 align): the TCP's orientation leaves the self-motion little hold on it,
+            and pushing it fought the task (a can's approach went from 0.33 to 1.00 of the
+            acceleration limit).
+        singularity_margin_rad: within this of a singular joint's zero, the solve first
+            moves the seed in the Jacobian's null space (self-motion: the TCP stays) away
+            from it, when the caller gives the time step.
+        self_motion_gain: that self-motion's speed per radian inside the margin, 1/s.
+        self_motion_max_speed: its largest joint speed, rad/s.
     """
 
     pos_tol_m: float = 1e-3
@@ -57,6 +71,10 @@ class IKConfig:
     limit_margin_rad: float = 1e-3
     nullspace_gain: float = 0.05
     converge_fraction: float = 0.1
+    singular_joints: tuple[int, ...] = (1,)
+    singularity_margin_rad: float = 0.3
+    self_motion_gain: float = 18.0
+    self_motion_max_speed: float = 2.0
 
     def __post_init__(self) -> None:
         for name in (
@@ -71,6 +89,9 @@ class IKConfig:
                 raise ConfigError(f"IKConfig.{name} must be > 0, got {getattr(self, name)}")
         if self.max_iters < 1:
             raise ConfigError(f"IKConfig.max_iters must be >= 1, got {self.max_iters}")
+        for name in ("singularity_margin_rad", "self_motion_gain", "self_motion_max_speed"):
+            if not getattr(self, name) >= 0:
+                raise ConfigError(f"IKConfig.{name} must be >= 0, got {getattr(self, name)}")
 
 
 @dataclass
@@ -147,6 +168,10 @@ class CartesianController:
         self._quat_goal = np.zeros(4)
         self._rotvec = np.zeros(3)
         self._damp = self.config.damping**2 * np.eye(6)
+        bad = [i for i in self.config.singular_joints if not 0 <= i < len(joint_ids)]
+        if bad:
+            raise ConfigError(f"IKConfig.singular_joints: {bad} are not joints 0..{len(joint_ids) - 1}")
+        self._singular = np.asarray(self.config.singular_joints, int)
 
     def site_pose(self, q: np.ndarray) -> np.ndarray:
         """Forward kinematics: TCP pose (4, 4) in the model's world frame for joints q (7,)."""
@@ -154,14 +179,21 @@ class CartesianController:
         return self._current_pose()
 
     def solve(
-        self, T_target: np.ndarray, q_seed: np.ndarray, q_start: np.ndarray | None = None
+        self,
+        T_target: np.ndarray,
+        q_seed: np.ndarray,
+        q_start: np.ndarray | None = None,
+        dt_s: float | None = None,
     ) -> tuple[np.ndarray, float, float, bool]:
         """Solve one frame from ``q_seed``; returns (q, pos_err m, rot_err rad, at_limit).
 
         ``q_start``: where the iterations start (default ``q_seed``); the null-space pull
-        always goes toward ``q_seed``."""
+        always goes toward ``q_seed``. ``dt_s``: the time since the seed's frame, s; given,
+        the seed first moves away from a nearby singularity (:meth:`away_from_singularities`)."""
         cfg = self.config
         q_rest = np.clip(np.asarray(q_seed, float), self.lower, self.upper)
+        if dt_s is not None:
+            q_rest = self.away_from_singularities(q_rest, dt_s)
         q = q_rest.copy() if q_start is None else np.clip(np.asarray(q_start, float), self.lower, self.upper)
         p_goal = np.asarray(T_target[:3, 3], float)
         mujoco.mju_mat2Quat(self._quat_goal, np.ascontiguousarray(T_target[:3, :3], dtype=float).ravel())
@@ -203,6 +235,28 @@ class CartesianController:
         at_limit = bool(np.any((q <= self.lower + 1e-6) | (q >= self.upper - 1e-6)))
         return q, pos_err, rot_err, at_limit
 
+    def away_from_singularities(self, q: np.ndarray, dt_s: float) -> np.ndarray:
+        """``q`` (7,) moved for ``dt_s`` seconds in the Jacobian's null space (the TCP stays,
+        to first order) away from the zero of each singular joint within the margin
+        (:class:`IKConfig`): at ``self_motion_gain`` per radian inside it, at most
+        ``self_motion_max_speed``. Unchanged when no joint is within the margin."""
+        cfg = self.config
+        if self._singular.size == 0 or not dt_s > 0:
+            return q
+        inside = cfg.singularity_margin_rad - np.abs(q[self._singular])
+        if not np.any(inside > 0):
+            return q
+        speed = np.minimum(cfg.self_motion_gain * np.maximum(inside, 0.0), cfg.self_motion_max_speed)
+        g = np.zeros(len(q))
+        g[self._singular] = np.where(q[self._singular] >= 0, 1.0, -1.0) * speed * dt_s
+        self._set_q(q)
+        jac = self._jac
+        mujoco.mj_jacSite(self._kin_model, self._kin_data, jac[:3], jac[3:], self._kin_site)
+        J = jac if self._jac_cols is None else jac[:, self._jac_cols]
+        # The null-space projection of g: g - J^T (J J^T + l^2 I)^-1 J g.
+        A = J @ J.T + self._damp
+        return np.clip(q + g - J.T @ np.linalg.solve(A, J @ g), self.lower, self.upper)
+
     def _errors(self, p_goal: np.ndarray, e: np.ndarray) -> tuple[float, float]:
         """Fill ``e`` (6,) with the TCP's world-frame position and rotation errors toward the
         goal (position ``p_goal``, rotation ``self._quat_goal``); returns their norms."""
@@ -218,15 +272,18 @@ class CartesianController:
             np.sqrt(e[3] * e[3] + e[4] * e[4] + e[5] * e[5])
         )
 
-    def solve_trajectory(self, T_tcp: np.ndarray, q_seed: np.ndarray) -> IKResult:
-        """Solve every frame of T_tcp (T, 4, 4), each seeded from the previous solution."""
+    def solve_trajectory(self, T_tcp: np.ndarray, q_seed: np.ndarray, t: np.ndarray | None = None) -> IKResult:
+        """Solve every frame of T_tcp (T, 4, 4), each seeded from the previous solution;
+        with the frames' times ``t`` (T,), s, each seed first moves away from a nearby
+        singularity (:meth:`away_from_singularities`)."""
         n = T_tcp.shape[0]
+        dts = [None] * n if t is None else np.r_[0.0, np.diff(np.asarray(t, float))]
         q_out = np.zeros((n, len(self.qpos_adr)))
         pos_err, rot_err = np.zeros(n), np.zeros(n)
         at_limit, jump = np.zeros(n, bool), np.zeros(n, bool)
         q_prev = np.asarray(q_seed, float)
         for i in range(n):
-            q, pe, re, lim = self.solve(T_tcp[i], q_prev)
+            q, pe, re, lim = self.solve(T_tcp[i], q_prev, dt_s=dts[i])
             if i > 0 and np.max(np.abs(q - q_prev)) > self.config.max_frame_step_rad:
                 jump[i] = True
             q_out[i], pos_err[i], rot_err[i], at_limit[i] = q, pe, re, lim

@@ -28,7 +28,7 @@ def follows_within_limits(
 ) -> bool:
     """True when the arm follows T_tcp (T, 4, 4) at times t (T,), s, smoothly (:func:`follows_smoothly`)
     with servo targets at ``rate_hz`` within the arm's joint speed and acceleration limits."""
-    ik = _robot_controller().solve_trajectory(T_tcp, robot.HOME_QPOS)
+    ik = _robot_controller().solve_trajectory(T_tcp, robot.HOME_QPOS, t)
     if not (ik.reached.all() and not ik.jump.any()):
         return False
     servo = servo_targets(t, ik.q, rate_hz)

@@ -126,7 +126,7 @@ class ActionStream:
         if tcp_cut:
             T[:3, 3] = self._T_cmd[:3, 3] + step * (max_step / dist)
         q_prev = self._wq[-1]
-        q, pos_err, rot_err, _ = self.controller.solve(T, q_prev)
+        q, pos_err, rot_err, _ = self.controller.solve(T, q_prev, dt_s=period)
         dq = q - q_prev
         max_dq = self.limits.joint_speed * period
         joint_cut = bool(np.abs(dq).max() > max_dq)

@@ -87,7 +87,7 @@ class Validator:
 
     def solve_ik(self, controller: CartesianController, demo: RobotDemo) -> IKResult:
         """Joint trajectory for the demo, the first frame solved from the home posture."""
-        ik = controller.solve_trajectory(demo.T_tcp, robot.HOME_QPOS)
+        ik = controller.solve_trajectory(demo.T_tcp, robot.HOME_QPOS, demo.t)
         # Reached means within the validation tolerance (the solver aims tighter).
         cfg = self.config
         ik.reached = (ik.pos_err <= cfg.ik_pos_tol_m) & (ik.rot_err <= np.deg2rad(cfg.ik_rot_tol_deg))
