@@ -132,17 +132,17 @@ def test_a_motion_through_the_shoulder_singularity_stays_within_the_arms_limits(
     """A retargeted wipe (wipe_brush seed 1000, its first 240 frames, from home) carries
     joint2 through 0, where joints 1 and 3 align: solved frame by frame with the seed held,
     joints 1, 3, 5 and 7 swing past the xArm7's limits; with the frames' times the seed
-    moves in the null space away from joint2 = 0 first, and the same TCP path stays within
-    them."""
+    first moves in the null space up the manipulability's gradient, and the same TCP path
+    stays within them."""
     from pathlib import Path
 
     from warped.twin.limits import XARM7_LIMITS, servo_targets
 
     case = np.load(Path(__file__).with_name("shoulder_crossing.npz"))
     T, t, q0 = case["T_tcp"], case["t"], case["q0"]
-    plain = CartesianController(controller.model, robot.ARM_JOINTS, robot.TCP_SITE, IKConfig(singular_joints=()))
+    held = CartesianController(controller.model, robot.ARM_JOINTS, robot.TCP_SITE, IKConfig(manipulability_gain=0.0))
     peaks = {}
-    for name, ik in (("held", plain.solve_trajectory(T, q0)), ("moved", controller.solve_trajectory(T, q0, t))):
+    for name, ik in (("held", held.solve_trajectory(T, q0, t)), ("moved", controller.solve_trajectory(T, q0, t))):
         assert ik.reached.all() and not ik.jump.any(), name
         servo = servo_targets(t, ik.q, 50.0)
         inner = servo.t < t[-1] - 0.1  # the cut segment's last frame stops the arm dead
@@ -154,13 +154,22 @@ def test_a_motion_through_the_shoulder_singularity_stays_within_the_arms_limits(
     assert peaks["moved"][0] < 1.0 and peaks["moved"][1] < 1.0, peaks
 
 
-def test_self_motion_keeps_the_tcp_and_leaves_a_posture_outside_the_margin(controller) -> None:
-    q = robot.HOME_QPOS.copy()
-    q[1] = 0.05  # joint2 inside the 0.3 rad margin
+def test_self_motion_keeps_the_tcp_and_raises_the_manipulability(controller) -> None:
+    """The move is in the null space (the TCP stays to first order) and up the gradient of
+    log sqrt(det(J J^T)), which matches central finite differences."""
+    q = robot.HOME_QPOS + np.random.default_rng(0).normal(size=7) * 0.3
+    J, grad, A = controller._log_manipulability_gradient(q)
+
+    def log_manip(x: np.ndarray) -> float:
+        return 0.5 * float(np.log(np.linalg.det(controller._log_manipulability_gradient(x)[2])))
+
+    h = 1e-6
+    numeric = [(log_manip(q + h * e) - log_manip(q - h * e)) / (2 * h) for e in np.eye(7)]
+    np.testing.assert_allclose(grad, numeric, atol=1e-6)
     moved = controller.away_from_singularities(q, 1.0 / 30.0)
-    assert moved[1] > q[1] + 1e-5  # pushed away from joint2 = 0, on its own side
+    assert 0 < np.abs(moved - q).max() <= controller.config.self_motion_max_speed / 30.0 + 1e-9
+    assert log_manip(moved) > log_manip(q)
     T_a, T_b = controller.site_pose(q), controller.site_pose(moved)
     assert np.linalg.norm(T_a[:3, 3] - T_b[:3, 3]) < 1e-3 and rotation_angle(T_a[:3, :3], T_b[:3, :3]) < 2e-3
-    np.testing.assert_array_equal(controller.away_from_singularities(robot.HOME_QPOS, 1.0 / 30.0), robot.HOME_QPOS)
-    with pytest.raises(ConfigError, match="singular_joints"):
-        CartesianController(controller.model, robot.ARM_JOINTS, robot.TCP_SITE, IKConfig(singular_joints=(7,)))
+    with pytest.raises(ConfigError, match="manipulability_gain"):
+        IKConfig(manipulability_gain=-1.0)

@@ -26,6 +26,7 @@ import mujoco
 import numpy as np
 
 from warped.errors import ConfigError
+from warped.twin.manipulability import log_manipulability_gradient
 
 
 @dataclass(frozen=True)
@@ -46,20 +47,18 @@ class IKConfig:
             ``pos_tol_m`` / ``rot_tol_rad`` (or the error stops falling). Stopping at the
             tolerance itself holds the joints still while a slow target drifts within it,
             then jumps: a staircase whose steps the servos would be sent as accelerations.
-        singular_joints: 0-based indices of the joints whose zero is a singularity to keep
-            away from: the xArm7's joint2 (the shoulder: joints 1 and 3 align). Near it the
-            split of a motion between the aligned joints is ill-conditioned: a wiping
-            motion through joint2 = 0 swung joints 1, 3, 5 and 7 at 2.9-7.6 rad/s and
-            110-128 rad/s^2 (wipe_brush seed 1000) while the TCP moved at 0.15 m/s; with
-            the self-motion below, 1.6 rad/s and 7.6 rad/s^2. Not joint6 (the wrist: joints
-            5 and 7 align): the TCP's orientation leaves the self-motion little hold on it,
-            and pushing it fought the task (a can's approach went from 0.33 to 1.00 of the
-            acceleration limit).
-        singularity_margin_rad: within this of a singular joint's zero, the solve first
-            moves the seed in the Jacobian's null space (self-motion: the TCP stays) away
-            from it, when the caller gives the time step.
-        self_motion_gain: that self-motion's speed per radian inside the margin, 1/s.
-        self_motion_max_speed: its largest joint speed, rad/s.
+        manipulability_gain: with the time step given, the seed first moves in the Jacobian's
+            null space (self-motion: the TCP stays) up the gradient of the log of the
+            manipulability sqrt(det(J J^T)) (Yoshikawa 1985), at this gain, 1/s: the arm
+            keeps away from its singular postures instead of meeting them with the seed held.
+            A wipe through the shoulder singularity (joint2 = 0, joints 1 and 3 aligned)
+            swung joints 1, 3, 5 and 7 at up to 7.6 rad/s and 161 rad/s^2 (wipe_brush seed
+            1000) while the TCP moved at 0.15 m/s; a can's lift near the wrist singularity
+            (joint6 = 0) reached 55 rad/s^2 on joint5. With the self-motion both stay within
+            the xArm7's limits (0.68 and 0.39 of the acceleration limit). 0 turns it off.
+            (A push of joint2 alone away from its zero fought the task where the task crossed
+            it: a retreat through it rose from 0.35 to 1.6 of the limit.)
+        self_motion_max_speed: the self-motion's largest joint speed, rad/s.
     """
 
     pos_tol_m: float = 1e-3
@@ -71,9 +70,7 @@ class IKConfig:
     limit_margin_rad: float = 1e-3
     nullspace_gain: float = 0.05
     converge_fraction: float = 0.1
-    singular_joints: tuple[int, ...] = (1,)
-    singularity_margin_rad: float = 0.3
-    self_motion_gain: float = 18.0
+    manipulability_gain: float = 1.0
     self_motion_max_speed: float = 2.0
 
     def __post_init__(self) -> None:
@@ -89,7 +86,7 @@ class IKConfig:
                 raise ConfigError(f"IKConfig.{name} must be > 0, got {getattr(self, name)}")
         if self.max_iters < 1:
             raise ConfigError(f"IKConfig.max_iters must be >= 1, got {self.max_iters}")
-        for name in ("singularity_margin_rad", "self_motion_gain", "self_motion_max_speed"):
+        for name in ("manipulability_gain", "self_motion_max_speed"):
             if not getattr(self, name) >= 0:
                 raise ConfigError(f"IKConfig.{name} must be >= 0, got {getattr(self, name)}")
 
@@ -149,6 +146,7 @@ class CartesianController:
         # The kinematics run on the stripped robot when it agrees with the model (a scene that
         # holds the robot at the origin), else on a private data of the model itself.
         self._kin_model, self._kin_site, kin_qpos, kin_dof = self.model, self.site_id, self.qpos_adr, self.dof_adr
+        self._kin_joints = np.asarray(joint_ids)
         kin = kinematic_model(model, joint_names, site_name)
         if kin is not None:
             self._kin_model = kin
@@ -156,6 +154,7 @@ class CartesianController:
             kin_ids = [_id(kin, mujoco.mjtObj.mjOBJ_JOINT, n) for n in joint_names]
             kin_qpos = np.array([kin.jnt_qposadr[j] for j in kin_ids])
             kin_dof = np.array([kin.jnt_dofadr[j] for j in kin_ids])
+            self._kin_joints = np.asarray(kin_ids)
         self._kin_data = self.data if kin is None else mujoco.MjData(kin)
         self._kin_qpos = kin_qpos
         self._kin_dof = kin_dof
@@ -168,10 +167,6 @@ class CartesianController:
         self._quat_goal = np.zeros(4)
         self._rotvec = np.zeros(3)
         self._damp = self.config.damping**2 * np.eye(6)
-        bad = [i for i in self.config.singular_joints if not 0 <= i < len(joint_ids)]
-        if bad:
-            raise ConfigError(f"IKConfig.singular_joints: {bad} are not joints 0..{len(joint_ids) - 1}")
-        self._singular = np.asarray(self.config.singular_joints, int)
 
     def site_pose(self, q: np.ndarray) -> np.ndarray:
         """Forward kinematics: TCP pose (4, 4) in the model's world frame for joints q (7,)."""
@@ -237,25 +232,27 @@ class CartesianController:
 
     def away_from_singularities(self, q: np.ndarray, dt_s: float) -> np.ndarray:
         """``q`` (7,) moved for ``dt_s`` seconds in the Jacobian's null space (the TCP stays,
-        to first order) away from the zero of each singular joint within the margin
-        (:class:`IKConfig`): at ``self_motion_gain`` per radian inside it, at most
-        ``self_motion_max_speed``. Unchanged when no joint is within the margin."""
+        to first order) up the gradient of log sqrt(det(J J^T)) at ``manipulability_gain``,
+        its joint speed capped at ``self_motion_max_speed`` (:class:`IKConfig`)."""
         cfg = self.config
-        if self._singular.size == 0 or not dt_s > 0:
+        if not (cfg.manipulability_gain > 0 and dt_s > 0):
             return q
-        inside = cfg.singularity_margin_rad - np.abs(q[self._singular])
-        if not np.any(inside > 0):
-            return q
-        speed = np.minimum(cfg.self_motion_gain * np.maximum(inside, 0.0), cfg.self_motion_max_speed)
-        g = np.zeros(len(q))
-        g[self._singular] = np.where(q[self._singular] >= 0, 1.0, -1.0) * speed * dt_s
-        self._set_q(q)
-        jac = self._jac
-        mujoco.mj_jacSite(self._kin_model, self._kin_data, jac[:3], jac[3:], self._kin_site)
-        J = jac if self._jac_cols is None else jac[:, self._jac_cols]
-        # The null-space projection of g: g - J^T (J J^T + l^2 I)^-1 J g.
-        A = J @ J.T + self._damp
+        J, grad, A = self._log_manipulability_gradient(q)
+        v = cfg.manipulability_gain * grad
+        top = float(np.max(np.abs(v)))
+        if top > cfg.self_motion_max_speed:
+            v *= cfg.self_motion_max_speed / top
+        g = v * dt_s
         return np.clip(q + g - J.T @ np.linalg.solve(A, J @ g), self.lower, self.upper)
+
+    def _log_manipulability_gradient(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(J (6, n), the gradient (n,) of log sqrt(det(A)), A (6, 6)) at ``q``
+        (:func:`warped.twin.manipulability.log_manipulability_gradient`)."""
+        self._set_q(q)
+        d = self._kin_data
+        return log_manipulability_gradient(
+            d.xaxis[self._kin_joints], d.xanchor[self._kin_joints], d.site_xpos[self._kin_site], self._damp
+        )
 
     def _errors(self, p_goal: np.ndarray, e: np.ndarray) -> tuple[float, float]:
         """Fill ``e`` (6,) with the TCP's world-frame position and rotation errors toward the
