@@ -166,8 +166,16 @@ def test_self_motion_keeps_the_tcp_and_raises_the_manipulability(controller) -> 
     h = 1e-6
     numeric = [(log_manip(q + h * e) - log_manip(q - h * e)) / (2 * h) for e in np.eye(7)]
     np.testing.assert_allclose(grad, numeric, atol=1e-6)
-    moved = controller.away_from_singularities(q, 1.0 / 30.0)
-    assert 0 < np.abs(moved - q).max() <= controller.config.self_motion_max_speed / 30.0 + 1e-9
+    cfg = controller.config
+    moved = controller.away_from_singularities(q, 1.0 / 30.0)  # from rest: one step of acceleration
+    assert 0 < np.abs(moved - q).max() <= cfg.self_motion_max_accel / 30.0**2 + 1e-9
+    v = np.zeros(7)
+    for _ in range(60):  # carried from call to call, it reaches the gradient's speed in 2 s
+        controller.away_from_singularities(q, 1.0 / 30.0, v)
+    want = min(cfg.self_motion_max_speed, cfg.manipulability_gain * float(np.abs(grad).max()))
+    assert np.abs(v).max() == pytest.approx(want)
+    moved = controller.away_from_singularities(q, 1.0 / 30.0, v)
+    assert np.abs(moved - q).max() <= cfg.self_motion_max_speed / 30.0 + 1e-9
     assert log_manip(moved) > log_manip(q)
     T_a, T_b = controller.site_pose(q), controller.site_pose(moved)
     assert np.linalg.norm(T_a[:3, 3] - T_b[:3, 3]) < 1e-3 and rotation_angle(T_a[:3, :3], T_b[:3, :3]) < 2e-3

@@ -59,6 +59,9 @@ class IKConfig:
             (A push of joint2 alone away from its zero fought the task where the task crossed
             it: a retreat through it rose from 0.35 to 1.6 of the limit.)
         self_motion_max_speed: the self-motion's largest joint speed, rad/s.
+        self_motion_max_accel: its largest change of joint speed, rad/s^2, where the caller
+            carries its velocity from frame to frame (a quarter of the arm's 20 rad/s^2: at
+            full speed from rest it put the first frames past the limit).
     """
 
     pos_tol_m: float = 1e-3
@@ -72,6 +75,7 @@ class IKConfig:
     converge_fraction: float = 0.1
     manipulability_gain: float = 1.0
     self_motion_max_speed: float = 2.0
+    self_motion_max_accel: float = 5.0
 
     def __post_init__(self) -> None:
         for name in (
@@ -86,7 +90,7 @@ class IKConfig:
                 raise ConfigError(f"IKConfig.{name} must be > 0, got {getattr(self, name)}")
         if self.max_iters < 1:
             raise ConfigError(f"IKConfig.max_iters must be >= 1, got {self.max_iters}")
-        for name in ("manipulability_gain", "self_motion_max_speed"):
+        for name in ("manipulability_gain", "self_motion_max_speed", "self_motion_max_accel"):
             if not getattr(self, name) >= 0:
                 raise ConfigError(f"IKConfig.{name} must be >= 0, got {getattr(self, name)}")
 
@@ -179,16 +183,18 @@ class CartesianController:
         q_seed: np.ndarray,
         q_start: np.ndarray | None = None,
         dt_s: float | None = None,
+        v_self: np.ndarray | None = None,
     ) -> tuple[np.ndarray, float, float, bool]:
         """Solve one frame from ``q_seed``; returns (q, pos_err m, rot_err rad, at_limit).
 
         ``q_start``: where the iterations start (default ``q_seed``); the null-space pull
         always goes toward ``q_seed``. ``dt_s``: the time since the seed's frame, s; given,
-        the seed first moves away from a nearby singularity (:meth:`away_from_singularities`)."""
+        the seed first moves away from singular postures (:meth:`away_from_singularities`,
+        ``v_self`` its velocity carried between calls)."""
         cfg = self.config
         q_rest = np.clip(np.asarray(q_seed, float), self.lower, self.upper)
         if dt_s is not None:
-            q_rest = self.away_from_singularities(q_rest, dt_s)
+            q_rest = self.away_from_singularities(q_rest, dt_s, v_self)
         q = q_rest.copy() if q_start is None else np.clip(np.asarray(q_start, float), self.lower, self.upper)
         p_goal = np.asarray(T_target[:3, 3], float)
         mujoco.mju_mat2Quat(self._quat_goal, np.ascontiguousarray(T_target[:3, :3], dtype=float).ravel())
@@ -230,10 +236,13 @@ class CartesianController:
         at_limit = bool(np.any((q <= self.lower + 1e-6) | (q >= self.upper - 1e-6)))
         return q, pos_err, rot_err, at_limit
 
-    def away_from_singularities(self, q: np.ndarray, dt_s: float) -> np.ndarray:
+    def away_from_singularities(self, q: np.ndarray, dt_s: float, v_self: np.ndarray | None = None) -> np.ndarray:
         """``q`` (7,) moved for ``dt_s`` seconds in the Jacobian's null space (the TCP stays,
         to first order) up the gradient of log sqrt(det(J J^T)) at ``manipulability_gain``,
-        its joint speed capped at ``self_motion_max_speed`` (:class:`IKConfig`)."""
+        its joint speed capped at ``self_motion_max_speed`` (:class:`IKConfig`).
+
+        ``v_self``: (7,) the self-motion's joint velocity at the previous call, rad/s, updated
+        in place; its change is capped at ``self_motion_max_accel``. None: from rest."""
         cfg = self.config
         if not (cfg.manipulability_gain > 0 and dt_s > 0):
             return q
@@ -242,6 +251,11 @@ class CartesianController:
         top = float(np.max(np.abs(v)))
         if top > cfg.self_motion_max_speed:
             v *= cfg.self_motion_max_speed / top
+        before = np.zeros(len(q)) if v_self is None else v_self
+        step = cfg.self_motion_max_accel * dt_s
+        v = before + np.clip(v - before, -step, step)
+        if v_self is not None:
+            v_self[:] = v
         g = v * dt_s
         return np.clip(q + g - J.T @ np.linalg.solve(A, J @ g), self.lower, self.upper)
 
@@ -275,12 +289,13 @@ class CartesianController:
         singularity (:meth:`away_from_singularities`)."""
         n = T_tcp.shape[0]
         dts = [None] * n if t is None else np.r_[0.0, np.diff(np.asarray(t, float))]
+        v_self = np.zeros(len(self.qpos_adr))  # the self-motion's velocity, frame to frame
         q_out = np.zeros((n, len(self.qpos_adr)))
         pos_err, rot_err = np.zeros(n), np.zeros(n)
         at_limit, jump = np.zeros(n, bool), np.zeros(n, bool)
         q_prev = np.asarray(q_seed, float)
         for i in range(n):
-            q, pe, re, lim = self.solve(T_tcp[i], q_prev, dt_s=dts[i])
+            q, pe, re, lim = self.solve(T_tcp[i], q_prev, dt_s=dts[i], v_self=v_self)
             if i > 0 and np.max(np.abs(q - q_prev)) > self.config.max_frame_step_rad:
                 jump[i] = True
             q_out[i], pos_err[i], rot_err[i], at_limit[i] = q, pe, re, lim

@@ -108,6 +108,7 @@ class ActionStream:
         self._wt: list[int] = [0] + ([self.latency_ticks] if self.latency_ticks else [])
         self._wq: list[np.ndarray] = [q0] * len(self._wt)
         self._ww: list[float] = [w0] * len(self._wt)
+        self._v_self = np.zeros(len(q0))  # the IK's self-motion velocity, command to command
 
     @property
     def T_cmd(self) -> np.ndarray:
@@ -126,7 +127,7 @@ class ActionStream:
         if tcp_cut:
             T[:3, 3] = self._T_cmd[:3, 3] + step * (max_step / dist)
         q_prev = self._wq[-1]
-        q, pos_err, rot_err, _ = self.controller.solve(T, q_prev, dt_s=period)
+        q, pos_err, rot_err, _ = self.controller.solve(T, q_prev, dt_s=period, v_self=self._v_self)
         dq = q - q_prev
         max_dq = self.limits.joint_speed * period
         joint_cut = bool(np.abs(dq).max() > max_dq)
