@@ -140,9 +140,9 @@ def test_a_motion_through_the_shoulder_singularity_stays_within_the_arms_limits(
 
     case = np.load(Path(__file__).with_name("shoulder_crossing.npz"))
     T, t, q0 = case["T_tcp"], case["t"], case["q0"]
-    held = CartesianController(controller.model, robot.ARM_JOINTS, robot.TCP_SITE, IKConfig(manipulability_gain=0.0))
+    moving = CartesianController(controller.model, robot.ARM_JOINTS, robot.TCP_SITE, IKConfig(manipulability_gain=1.0))
     peaks = {}
-    for name, ik in (("held", held.solve_trajectory(T, q0, t)), ("moved", controller.solve_trajectory(T, q0, t))):
+    for name, ik in (("held", controller.solve_trajectory(T, q0, t)), ("moved", moving.solve_trajectory(T, q0, t))):
         assert ik.reached.all() and not ik.jump.any(), name
         servo = servo_targets(t, ik.q, 50.0)
         inner = servo.t < t[-1] - 0.1  # the cut segment's last frame stops the arm dead
@@ -157,6 +157,8 @@ def test_a_motion_through_the_shoulder_singularity_stays_within_the_arms_limits(
 def test_self_motion_keeps_the_tcp_and_raises_the_manipulability(controller) -> None:
     """The move is in the null space (the TCP stays to first order) and up the gradient of
     log sqrt(det(J J^T)), which matches central finite differences."""
+    on = IKConfig(manipulability_gain=1.0)
+    controller = CartesianController(controller.model, robot.ARM_JOINTS, robot.TCP_SITE, on)
     q = robot.HOME_QPOS + np.random.default_rng(0).normal(size=7) * 0.3
     J, grad, A = controller._log_manipulability_gradient(q)
 

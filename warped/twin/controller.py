@@ -55,7 +55,12 @@ class IKConfig:
             swung joints 1, 3, 5 and 7 at up to 7.6 rad/s and 161 rad/s^2 (wipe_brush seed
             1000) while the TCP moved at 0.15 m/s; a can's lift near the wrist singularity
             (joint6 = 0) reached 55 rad/s^2 on joint5. With the self-motion both stay within
-            the xArm7's limits (0.68 and 0.39 of the acceleration limit). 0 turns it off.
+            the xArm7's limits (0.68 and 0.41 of the acceleration limit). Off (0) by
+            default: at 2 rad/s its null-space motion shook a can out of a grasp near the
+            pad's edge that the twin holds without it (the default set's
+            can_on_plate/near_offset_in, labelled good, slipped 66 mm); at 0.5 rad/s that
+            grasp holds but a wrist case is past the limit again. The validation, the env
+            and the deploy loop must agree on one setting before it is turned on.
             (A push of joint2 alone away from its zero fought the task where the task crossed
             it: a retreat through it rose from 0.35 to 1.6 of the limit.)
         self_motion_max_speed: the self-motion's largest joint speed, rad/s.
@@ -73,7 +78,7 @@ class IKConfig:
     limit_margin_rad: float = 1e-3
     nullspace_gain: float = 0.05
     converge_fraction: float = 0.1
-    manipulability_gain: float = 1.0
+    manipulability_gain: float = 0.0
     self_motion_max_speed: float = 2.0
     self_motion_max_accel: float = 5.0
 
