@@ -108,61 +108,56 @@ class GripperGeometry:
         f64 = torch.float64
         t = lambda a: torch.as_tensor(np.asarray(a), dtype=f64)  # noqa: E731
         self._housing = t(housing_points)  # already in the TCP frame
-        self._tcp_R, self._tcp_p = t(T_tcp_base[:3, :3]), t(T_tcp_base[:3, 3])
-        # Per finger: constant tensors of the chain, built once (this runs every iteration).
-        self._chains = [
-            dict(
-                kp=t(ch.knuckle_pos),
-                kR=t(ch.knuckle_rot),
-                kK=_skew(ch.driver_axis),
-                fp=t(ch.finger_pos),
-                fR=t(ch.finger_rot),
-                fK=_skew(ch.finger_axis),
-                geoms=torch.cat([t(v) for v in ch.geom_points.values()]),
-                pads=t(ch.pad_points),
-                knuckle=t(ch.knuckle_points),
-                ip=t(ch.inner_pos),
-                iR=t(ch.inner_rot),
-                iK=_skew(ch.inner_axis),
-                inner=t(ch.inner_points),
-            )
-            for ch in chains
-        ]
-        self.n_pad_points = int(chains[0].pad_points.shape[0])
-        self.n_surface_points = int(
-            self._housing.shape[0] + sum(c[k].shape[0] for c in self._chains for k in ("geoms", "knuckle", "inner"))
-        )
+        tcp_R, tcp_p = t(T_tcp_base[:3, :3]), t(T_tcp_base[:3, 3])
 
-    def _frames(self, width: torch.Tensor) -> list[dict[str, tuple[torch.Tensor, torch.Tensor]]]:
-        """Per side, (R, p) in the TCP frame of the outer knuckle, the finger and the inner
-        knuckle at ``width`` (scalar tensor)."""
-        theta = driver_angle(width.to(torch.float64))
-        s, c1 = torch.sin(theta), 1 - torch.cos(theta)
-        eye = torch.eye(3, dtype=torch.float64)
-        out = []
-        tcp = lambda R, p: (self._tcp_R @ R, self._tcp_R @ p + self._tcp_p)  # noqa: E731
-        for ch in self._chains:
-            R_k = ch["kR"] @ (eye + s * ch["kK"] + c1 * (ch["kK"] @ ch["kK"]))
-            p_f = ch["kp"] + R_k @ ch["fp"]
-            R_f = R_k @ ch["fR"] @ (eye + s * ch["fK"] + c1 * (ch["fK"] @ ch["fK"]))
-            R_i = ch["iR"] @ (eye + s * ch["iK"] + c1 * (ch["iK"] @ ch["iK"]))
-            out.append({"knuckle": tcp(R_k, ch["kp"]), "finger": tcp(R_f, p_f), "inner": tcp(R_i, ch["ip"])})
-        return out
+        def rodrigues_terms(R0: torch.Tensor, K: torch.Tensor) -> torch.Tensor:
+            """(3, 3, 3): R0 (I + sin K + (1 - cos) K^2) = terms[0] + sin terms[1] + (1 - cos) terms[2]."""
+            return torch.stack([R0, R0 @ K, R0 @ K @ K])
+
+        # Per finger, everything that does not depend on the width, in the TCP frame and
+        # applied to the point sets already: this runs every optimisation step, where each
+        # torch op costs about 10 us whatever its size.
+        self._chains = []
+        for ch in chains:
+            knuckle = tcp_R @ rodrigues_terms(t(ch.knuckle_rot), _skew(ch.driver_axis))
+            inner = tcp_R @ rodrigues_terms(t(ch.inner_rot), _skew(ch.inner_axis))
+            finger_local = torch.cat([t(v) for v in ch.geom_points.values()] + [t(ch.pad_points)])
+            self._chains.append(
+                dict(
+                    k_terms=knuckle,
+                    k_pos=tcp_R @ t(ch.knuckle_pos) + tcp_p,
+                    f_terms=rodrigues_terms(t(ch.finger_rot), _skew(ch.finger_axis)),
+                    f_pos=t(ch.finger_pos),
+                    f_points=finger_local,
+                    knuckle_pts=t(ch.knuckle_points) @ knuckle.transpose(-1, -2),  # (3, n, 3)
+                    inner_pts=t(ch.inner_points) @ inner.transpose(-1, -2),
+                    i_pos=tcp_R @ t(ch.inner_pos) + tcp_p,
+                )
+            )
+        self.n_pad_points = int(chains[0].pad_points.shape[0])
+        self._n_geoms = [sum(v.shape[0] for v in ch.geom_points.values()) for ch in chains]
+        self.n_surface_points = int(
+            self._housing.shape[0]
+            + sum(n + c["knuckle_pts"].shape[1] + c["inner_pts"].shape[1] for n, c in zip(self._n_geoms, self._chains))
+        )
 
     def points(self, width: torch.Tensor | float) -> tuple[torch.Tensor, torch.Tensor]:
-        """(surface (N, 3), pads (2, 50, 3)) at ``width``, TCP frame; one linkage evaluation."""
-        frames = self._frames(torch.as_tensor(width, dtype=torch.float64))
-        moved = lambda pts, Rp: pts @ Rp[0].T + Rp[1]  # noqa: E731
-        surface = torch.cat(
-            [self._housing]
-            + [
-                moved(ch[key], f[body])
-                for ch, f in zip(self._chains, frames)
-                for key, body in (("geoms", "finger"), ("knuckle", "knuckle"), ("inner", "inner"))
-            ]
-        )
-        pads = torch.stack([moved(ch["pads"], f["finger"]) for ch, f in zip(self._chains, frames)])
-        return surface, pads
+        """(surface (N, 3), pads (2, 50, 3)) at ``width``, TCP frame; one linkage evaluation.
+
+        Surface order: the housing, then per finger its finger boxes, outer knuckle, inner knuckle.
+        """
+        theta = driver_angle(torch.as_tensor(width, dtype=torch.float64))
+        coef = torch.stack([torch.ones_like(theta), torch.sin(theta), 1 - torch.cos(theta)])
+        mix = lambda terms: (coef.reshape(3, *([1] * (terms.dim() - 1))) * terms).sum(0)  # noqa: E731
+        surface, pads = [self._housing], []
+        for ch, n_geoms in zip(self._chains, self._n_geoms):
+            R_k = mix(ch["k_terms"])  # the outer knuckle (driver) body, TCP frame
+            R_f = R_k @ mix(ch["f_terms"])  # the finger turns on the knuckle's end
+            p_f = ch["k_pos"] + R_k @ ch["f_pos"]
+            finger = ch["f_points"] @ R_f.T + p_f
+            surface += [finger[:n_geoms], mix(ch["knuckle_pts"]) + ch["k_pos"], mix(ch["inner_pts"]) + ch["i_pos"]]
+            pads.append(finger[n_geoms:])
+        return torch.cat(surface), torch.stack(pads)
 
     def surface_points(self, width: torch.Tensor | float) -> torch.Tensor:
         """(N, 3) points on the housing, finger, pad and knuckle boxes, TCP frame, metres."""

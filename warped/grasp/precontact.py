@@ -28,46 +28,53 @@ import numpy as np
 import torch
 
 from warped.errors import ConfigError
+from warped.grasp.adam import DecayingAdam
 from warped.grasp.gripper_geometry import GripperGeometry
-from warped.grasp.sdf import SdfGrid
+from warped.grasp.sdf import SdfGrid, trilinear
 
 # --- torch SO(3) helpers shared by the two optimisations ---------------------------------
 
 
+#: (3, 3, 3) generators: ``hat(v) = (v[..., None, None, :] * _GENERATORS).sum(-1)``.
+_GENERATORS = torch.zeros(3, 3, 3, dtype=torch.float64)
+for _i, _j, _k, _sign in ((2, 1, 0, 1), (1, 2, 0, -1), (0, 2, 1, 1), (2, 0, 1, -1), (1, 0, 2, 1), (0, 1, 2, -1)):
+    _GENERATORS[_i, _j, _k] = _sign
+#: Flat indices of (2, 1), (0, 2), (1, 0) in a 3x3 matrix: the vector of a skew matrix.
+_SKEW_INDEX = torch.tensor([7, 2, 3])
+
+# These run a few hundred times per optimisation step on tiny tensors, where each torch op
+# costs about 10 us whatever its size: they are written with as few ops as they can be.
+
+
 def hat(v: torch.Tensor) -> torch.Tensor:
     """Skew matrices (..., 3, 3) of vectors (..., 3)."""
-    z = torch.zeros_like(v[..., 0])
-    return torch.stack(
-        [
-            torch.stack([z, -v[..., 2], v[..., 1]], -1),
-            torch.stack([v[..., 2], z, -v[..., 0]], -1),
-            torch.stack([-v[..., 1], v[..., 0], z], -1),
-        ],
-        -2,
-    )
+    return (v[..., None, None, :] * _GENERATORS.to(v.dtype)).sum(-1)
 
 
 def so3_exp_t(r: torch.Tensor) -> torch.Tensor:
-    """Rotation vectors (..., 3) -> matrices (..., 3, 3); smooth at 0 (gradient defined)."""
+    """Rotation vectors (..., 3) -> matrices (..., 3, 3); smooth at 0 (gradient defined).
+
+    Rodrigues with ``hat(r)^2 = r r^T - |r|^2 I``.
+    """
     th2 = (r * r).sum(-1, keepdim=True)[..., None]
     th = torch.sqrt(th2 + 1e-24)
     small = th2 < 1e-12
     a = torch.where(small, 1 - th2 / 6, torch.sin(th) / th)
     b = torch.where(small, 0.5 - th2 / 24, (1 - torch.cos(th)) / th2.clamp_min(1e-24))
-    K = hat(r)
-    return torch.eye(3, dtype=r.dtype) + a * K + b * (K @ K)
+    eye = torch.eye(3, dtype=r.dtype)
+    return eye * (1 - b * th2) + a * hat(r) + b * (r[..., :, None] * r[..., None, :])
 
 
 def skew_part(R: torch.Tensor) -> torch.Tensor:
     """(..., 3): the vector of R - R^T (..., 3, 3), which is 2 sin(angle) x axis."""
-    return torch.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1)
+    return (R - R.transpose(-1, -2)).flatten(-2)[..., _SKEW_INDEX]
 
 
 def so3_angle_sq(R: torch.Tensor) -> torch.Tensor:
     """|log(R)|^2 (...,): the squared rotation angle, with a gradient defined at R = I."""
     v = skew_part(R)
     s = torch.sqrt((v * v).sum(-1) / 4 + 1e-18)
-    c = (R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2] - 1) / 2
+    c = (R.diagonal(dim1=-2, dim2=-1).sum(-1) - 1) / 2
     return torch.atan2(s, c) ** 2
 
 
@@ -281,11 +288,19 @@ def optimise_precontact(
         R_chk, p_chk = checked(R, p)
         k_idx, v_idx = torch.nonzero(active, as_tuple=True)
         if k_idx.numel():
-            pts = (pts_tcp[v_idx, None, :] @ R_chk[k_idx].transpose(-1, -2))[:, 0] + p_chk[k_idx]
-            col = penetration(grid, values, T_inv_chk[k_idx], pts[:, None, :], margin[k_idx, None]).sum()
+            # Straight into each checked pose's object frame (one (3, 3) and offset per pose),
+            # as elementwise products: a batched product of 3-vectors costs far more here.
+            A = T_inv_chk[:, :3, :3] @ R_chk
+            b = (T_inv_chk[:, :3, :3] @ p_chk[..., None])[..., 0] + T_inv_chk[:, :3, 3]
+            p_obj = (A[k_idx] * pts_tcp[v_idx, None, :]).sum(-1) + b[k_idx]
+            col = torch.relu(margin[k_idx] - trilinear(values, grid.origin, grid.spacing, p_obj)).sum()
         else:
             col = torch.zeros((), dtype=dt)
-        table = table_penetration(pts_tcp @ R.transpose(-1, -2) + p[:, None, :], table_z).sum()
+        if table_z is None:
+            table = torch.zeros((), dtype=dt)
+        else:  # only the heights matter: row 2 of each rotation
+            z = R[:, 2, :] @ pts_tcp.T + p[:, 2:3]
+            table = torch.relu(table_z + TABLE_CLEARANCE_M - z).sum()
         R_all = torch.cat([R, R_end[None]])
         p_all = torch.cat([p, p_end[None]])
         smooth = ((p_all[1:] - p_all[:-1]) ** 2).sum() + so3_angle_sq(R_all[:-1].transpose(-1, -2) @ R_all[1:]).sum()
@@ -301,9 +316,8 @@ def optimise_precontact(
         return {k: float(v.detach()) for k, v in d.items()}
 
     before = as_floats(losses())
-    opt = torch.optim.Adam([d_p, d_r], lr=config.lr)
     # Linear decay to zero, so the result settles instead of bouncing at the lr scale.
-    sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda it: 1.0 - it / max(config.iterations, 1))
+    opt = DecayingAdam([([d_p, d_r], config.lr)], config.iterations)
     active = everything
     for it in range(config.iterations):
         if it % ACTIVE_REFRESH == 0:
@@ -313,7 +327,6 @@ def optimise_precontact(
         opt.zero_grad()
         losses(active)["total"].backward()
         opt.step()
-        sched.step()
     with torch.no_grad():
         after = as_floats(losses())
         R = (R_hat @ so3_exp_t(d_r)).numpy()

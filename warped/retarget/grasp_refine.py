@@ -42,9 +42,10 @@ import torch
 
 from warped.errors import ConfigError
 from warped.formats.robot_demo import MAX_WIDTH_M
+from warped.grasp.adam import DecayingAdam
 from warped.grasp.gripper_geometry import GripperGeometry
-from warped.grasp.precontact import penetration, so3_exp_t, table_penetration
-from warped.grasp.sdf import SdfGrid
+from warped.grasp.precontact import ACTIVE_BAND_M, penetration, so3_exp_t, table_penetration
+from warped.grasp.sdf import SdfGrid, trilinear
 
 if TYPE_CHECKING:
     import trimesh
@@ -162,6 +163,12 @@ def contact_point_indices(
 SNAP_OPPOSITE_DEG = 30.0
 SNAP_MAX_DEG = FACING_DEG
 
+#: Steps between refreshes of the surface points the collision term is evaluated on (those
+#: within ACTIVE_BAND_M, 30 mm, of the object). An Adam step moves the pose by at most
+#: about lr (1 mm) and lr_rotation (2 mrad, 0.4 mm at the fingertips) and the fingers by
+#: half the width's lr: in 10 steps no point moves 20 mm, so no farther point can enter.
+ACTIVE_REFRESH = 10
+
 
 def snap_closing_axis(T: np.ndarray, normals: np.ndarray) -> np.ndarray:
     """(4, 4) ``T`` turned about its TCP by the least rotation that puts its closing axis
@@ -266,7 +273,8 @@ def refine_grasp(
     # The width in metres (so one lr fits pose and width), clamped to the stroke.
     z_w = torch.tensor(float(np.clip(width_init, 0.0, MAX_WIDTH_M)), dtype=dt, requires_grad=True)
 
-    def losses() -> dict[str, torch.Tensor]:
+    def losses(active: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+        """The loss terms; the collision term on the surface points ``active`` (indices; None: all)."""
         R = R0 @ so3_exp_t(d_r)
         p = p0 + d_p
         g = z_w.clamp(0.0, MAX_WIDTH_M)
@@ -279,7 +287,8 @@ def refine_grasp(
                 [torch.cdist(pads[k], C).min(dim=1).values.pow(2).mean() for k, C in enumerate(C_sets)]
             ).mean()
         surface_base = surface @ R.T + p
-        col = penetration(grid, values, T_inv, surface_base)
+        near = surface_base if active is None else surface_base.index_select(0, active)
+        col = penetration(grid, values, T_inv, near)
         table = table_penetration(surface_base, table_z)
         total = (
             config.lambda_contact * contact
@@ -295,15 +304,18 @@ def refine_grasp(
     before = as_floats(losses())
     # Rotation steps are larger: a 1 mrad step moves the pad ends by only 0.05 mm, and a
     # tilted pad cannot close onto a face (it stops on its lower edge).
-    opt = torch.optim.Adam([{"params": [d_p, z_w]}, {"params": [d_r], "lr": config.lr_rotation}], lr=config.lr)
     # Linear decay to zero: Adam's steps are about lr whatever the gradient, so at a
     # constant lr the width would keep bouncing between contact and collision.
-    sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda it: 1.0 - it / max(config.iterations, 1))
-    for _ in range(config.iterations):
+    opt = DecayingAdam([([d_p, z_w], config.lr), ([d_r], config.lr_rotation)], config.iterations)
+    for it in range(config.iterations):
+        if it % ACTIVE_REFRESH == 0:  # only points near the object can enter it before the next refresh
+            with torch.no_grad():
+                surface = geometry.surface_points(z_w.clamp(0.0, MAX_WIDTH_M)) @ (R0 @ so3_exp_t(d_r)).T + p0 + d_p
+                d = trilinear(values, grid.origin, grid.spacing, surface @ T_inv[:3, :3].T + T_inv[:3, 3])
+                active = torch.nonzero(d < ACTIVE_BAND_M)[:, 0]
         opt.zero_grad()
-        losses()["total"].backward()
+        losses(active)["total"].backward()
         opt.step()
-        sched.step()
     with torch.no_grad():
         after = as_floats(losses())
         T = np.eye(4)
