@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import torch
 import trimesh
 
 from tests.retarget import BOX_EXTENTS
@@ -156,3 +157,50 @@ def test_snap_leaves_a_pose_alone_where_the_faces_are_no_pair() -> None:
     T0 = make_pose(R_DOWN, [0.0, 0.0, 0.02])
     normals = np.stack([np.tile([0.0, -1.0, 0.0], (50, 1)), np.tile([0.0, 0.0, 1.0], (50, 1))])
     np.testing.assert_array_equal(snap_closing_axis(T0, normals), T0)
+
+
+def test_grasp_refinement_and_approach_keep_the_knuckles_off_a_fixture(box) -> None:
+    """A bar of the scene (as a dish rack's) where the refined grasp's knuckle would be: with
+    the scene's colliders the grasp moves off it and still holds the box; the approach too."""
+    from warped.assets.objects import Primitive
+    from warped.grasp.fixtures import scene_colliders
+
+    mesh, grid = box
+    geo = gripper_geometry()
+    tips = np.array([[0.0, -0.038, 0.02], [0.0, 0.038, 0.02]])
+    contacts = contact_points(surface_samples(mesh, 4000), tips)
+    T0 = make_pose(R_DOWN, [0.0, 0.0, 0.025])
+    free = refine_grasp(T0, 0.076, contacts, np.eye(4), grid, geo)
+    surf = lambda res: geo.surface_points(res.width).numpy() @ res.T[:3, :3].T + res.T[:3, 3]  # noqa: E731
+    pts = surf(free)
+    above = pts[pts[:, 2] > BOX_EXTENTS[2] / 2 + 0.01]
+    widest = above[np.argmax(np.abs(above[:, 1]))]  # a knuckle's outer face, over the box
+    centre = widest + [0.0, np.sign(widest[1]) * 0.002, 0.0]  # a 8 mm bar 2 mm into it, along x
+    bar = Primitive("box", tuple(centre), (1.0, 0.0, 0.0, 0.0), (0.05, 0.004, 0.004))
+    scene = scene_colliders({"rack": ((bar,), np.eye(4))})
+    before = float(scene.penetration(torch.as_tensor(pts)[None])[0])
+    assert before > 0.002
+    kept = refine_grasp(T0, 0.076, contacts, np.eye(4), grid, geo, scene=scene)
+    after = float(scene.penetration(torch.as_tensor(surf(kept))[None])[0])
+    assert after < 0.05 * before, f"{after:.4f} of {before:.4f}"
+    assert kept.losses_after["contact"] < 4 * free.losses_after["contact"] + 2e-5  # still on the box's faces
+    assert BOX_EXTENTS[1] - 0.001 < kept.width < BOX_EXTENTS[1] + 0.008
+    # The approach: keyframes coming straight down beside the box; a bar 2 mm into a finger
+    # at the middle one.
+    p = np.array([[0.12, 0.0, 0.20], [0.12, 0.0, 0.14], [0.12, 0.0, 0.08]])
+    T_hat = make_pose(np.repeat(R_DOWN[None], 3, 0), p)
+    T_grasp = make_pose(R_DOWN, [0.0, 0.0, 0.025])
+    T_obj = np.tile(np.eye(4), (3, 1, 1))
+    mid = geo.surface_points(0.08).numpy() @ T_hat[1, :3, :3].T + T_hat[1, :3, 3]
+    widest = mid[np.argmax(mid[:, 1])]
+    bar2 = Primitive("box", tuple(widest + [0.0, 0.002, 0.0]), (1.0, 0.0, 0.0, 0.0), (0.01, 0.004, 0.004))
+    scene2 = scene_colliders({"rack": ((bar2,), np.eye(4))})
+    pts08 = geo.surface_points(0.08).numpy()
+
+    def hits(T: np.ndarray) -> float:
+        """Summed depth (m) of the gripper's points in the bar over the keyframes."""
+        return sum(float(scene2.penetration(torch.as_tensor(pts08 @ t[:3, :3].T + t[:3, 3])[None])[0]) for t in T)
+
+    assert hits(T_hat) > 0.002
+    res = optimise_precontact(T_hat, T_grasp, T_obj, grid, geo, 0.08, PrecontactConfig(), scene=scene2)
+    assert hits(res.T) < 0.05 * hits(T_hat)

@@ -29,6 +29,7 @@ import torch
 
 from warped.errors import ConfigError
 from warped.grasp.adam import DecayingAdam
+from warped.grasp.fixtures import NO_COLLIDERS, SceneColliders
 from warped.grasp.gripper_geometry import GripperGeometry
 from warped.grasp.sdf import SdfGrid, trilinear
 
@@ -154,7 +155,8 @@ class PrecontactConfig:
         w_min, w_max: funnel weights at the first and the last pre-contact keyframe
             (before normalising the weights to sum 1).
         lambda_funnel, lambda_col, lambda_smooth: the loss weights.
-        lambda_table: weight of the table-plane penetration (the scene collision term).
+        lambda_table: weight of the scene collision term: the table plane's penetration and
+            the other objects' (the ``table`` loss holds both).
         funnel_rotation_weight: m^2 per rad^2 of the rotation part of the funnel.
         iterations: Adam steps (fixed count: the cost is bounded).
         lr: Adam step size (m for translation, rad for rotation).
@@ -220,6 +222,7 @@ def optimise_precontact(
     config: PrecontactConfig = PrecontactConfig(),
     table_z: float | None = None,
     segments: np.ndarray | None = None,
+    scene: SceneColliders = NO_COLLIDERS,
 ) -> PrecontactResult:
     """Optimise the pre-contact keyframes.
 
@@ -234,6 +237,8 @@ def optimise_precontact(
         table_z: height (m, base frame) of the resting surface, or None for none.
         segments: (K,) bool, which keyframes' intervals to their successors (the last one's:
             to the grasp) get ``config.between_keys`` checks; None: all.
+        scene: the scene's other objects (base frame), kept ``FIXTURE_CLEARANCE_M`` off at
+            the same checked poses as the object, with the table's weight.
 
     Returns:
         :class:`PrecontactResult` with the optimised (K, 4, 4) poses.
@@ -279,7 +284,7 @@ def optimise_precontact(
         _, p_chk0 = checked(R_hat, p_hat)
         margin = config.clearance_m * ((p_chk0 - p_end).norm(dim=-1) / CLEARANCE_TAPER_M).clamp(max=1.0)
 
-    def losses(active: torch.Tensor = everything) -> dict[str, torch.Tensor]:
+    def losses(active: torch.Tensor = everything, active_scene: torch.Tensor = everything) -> dict[str, torch.Tensor]:
         R = R_hat @ so3_exp_t(d_r)
         p = p_hat + d_p
         funnel = (
@@ -301,6 +306,10 @@ def optimise_precontact(
         else:  # only the heights matter: row 2 of each rotation
             z = R[:, 2, :] @ pts_tcp.T + p[:, 2:3]
             table = torch.relu(table_z + TABLE_CLEARANCE_M - z).sum()
+        k_idx, v_idx = torch.nonzero(active_scene, as_tuple=True)
+        if k_idx.numel() and not scene.empty:
+            pts = (R_chk[k_idx] * pts_tcp[v_idx, None, :]).sum(-1) + p_chk[k_idx]
+            table = table + scene.penetration(pts[None])[0]
         R_all = torch.cat([R, R_end[None]])
         p_all = torch.cat([p, p_end[None]])
         smooth = ((p_all[1:] - p_all[:-1]) ** 2).sum() + so3_angle_sq(R_all[:-1].transpose(-1, -2) @ R_all[1:]).sum()
@@ -318,14 +327,16 @@ def optimise_precontact(
     before = as_floats(losses())
     # Linear decay to zero, so the result settles instead of bouncing at the lr scale.
     opt = DecayingAdam([([d_p, d_r], config.lr)], config.iterations)
-    active = everything
+    active = active_scene = everything
     for it in range(config.iterations):
         if it % ACTIVE_REFRESH == 0:
             with torch.no_grad():
                 R_chk, p_chk = checked(R_hat @ so3_exp_t(d_r), p_hat + d_p)
-            active = _near(grid, values, T_inv_chk, pts_tcp, R_chk, p_chk)
+                active = _near(grid, values, T_inv_chk, pts_tcp, R_chk, p_chk)
+                if not scene.empty:
+                    active_scene = scene.distance(pts_tcp @ R_chk.transpose(-1, -2) + p_chk[:, None, :]) < ACTIVE_BAND_M
         opt.zero_grad()
-        losses(active)["total"].backward()
+        losses(active, active_scene)["total"].backward()
         opt.step()
     with torch.no_grad():
         after = as_floats(losses())

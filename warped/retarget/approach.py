@@ -16,7 +16,9 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import torch
 
+from warped.grasp.fixtures import NO_COLLIDERS, SceneColliders
 from warped.grasp.gripper_geometry import GripperGeometry
 from warped.grasp.precontact import PrecontactConfig, PrecontactResult, optimise_precontact
 from warped.grasp.sdf import SdfGrid
@@ -36,10 +38,12 @@ def path_clearance(
     grid: SdfGrid,
     geometry: GripperGeometry,
     width: float,
+    scene: SceneColliders = NO_COLLIDERS,
 ) -> np.ndarray:
-    """(M,) the smallest signed distance (m) of the gripper's surface to the object at M
-    samples of the spline through ``T_key`` (K, 4, 4) at ``t_key`` (K,), the last sample at
-    the last key; each sample in the object pose ``T_obj`` (K, 4, 4) of the key before it."""
+    """(M,) the smallest signed distance (m) of the gripper's surface to the object and the
+    scene's other objects at M samples of the spline through ``T_key`` (K, 4, 4) at
+    ``t_key`` (K,), the last sample at the last key; each sample in the object pose
+    ``T_obj`` (K, 4, 4) of the key before it."""
     n = len(t_key)
     t = np.linspace(t_key[0], t_key[-1], (n - 1) * CHECK_PER_INTERVAL + 1)
     dense = interpolate_se3(t_key, T_key, t)
@@ -48,7 +52,12 @@ def path_clearance(
     world = np.einsum("mij,nj->mni", dense[:, :3, :3], pts) + dense[:, None, :3, 3]
     T_inv = np.linalg.inv(T_obj[which])
     local = np.einsum("mij,mnj->mni", T_inv[:, :3, :3], world) + T_inv[:, None, :3, 3]
-    return grid.query_np(local.reshape(-1, 3)).reshape(len(t), -1).min(axis=1)
+    clear = grid.query_np(local.reshape(-1, 3)).reshape(len(t), -1).min(axis=1)
+    if scene.empty:
+        return clear
+    with torch.no_grad():
+        to_scene = scene.distance(torch.as_tensor(world)).min(-1).values.numpy()
+    return np.minimum(clear, to_scene)
 
 
 def plan_approach(
@@ -61,16 +70,18 @@ def plan_approach(
     width: float,
     config: PrecontactConfig,
     table_z: float | None,
+    scene: SceneColliders = NO_COLLIDERS,
 ) -> PrecontactResult:
     """The optimised pre-contact keyframes (K, 4, 4) at ``t_key`` (K + 1,: the last is the
     grasp's, ``T_grasp``), rerun with the check between keyframes if the spline through the
-    first result enters the object before the grasp (:func:`path_clearance` below 0)."""
-    result = optimise_precontact(T_hat, T_grasp, T_obj, grid, geometry, width, config, table_z=table_z)
+    first result enters the object or another of the scene's before the grasp
+    (:func:`path_clearance` below 0)."""
+    result = optimise_precontact(T_hat, T_grasp, T_obj, grid, geometry, width, config, table_z=table_z, scene=scene)
     if len(T_hat) == 0 or config.between_keys:
         return result
     T_obj_all = np.concatenate([T_obj, T_obj[-1:]])
     path = np.concatenate([result.T, T_grasp[None]])
-    clear = path_clearance(t_key, path, T_obj_all, grid, geometry, width)
+    clear = path_clearance(t_key, path, T_obj_all, grid, geometry, width, scene)
     # The last interval ends on the grasp itself: its end is in contact by design.
     inside = np.flatnonzero(clear[:-CHECK_PER_INTERVAL] < 0.0) // CHECK_PER_INTERVAL
     if inside.size == 0:
@@ -82,5 +93,5 @@ def plan_approach(
     # From the first result, with half its steps: it is already near the demonstration (its
     # funnel's anchor now).
     checked = dataclasses.replace(config, between_keys=BETWEEN_KEYS, iterations=max(1, config.iterations // 2))
-    retry = optimise_precontact(result.T, T_grasp, T_obj, grid, geometry, width, checked, table_z, segments)
+    retry = optimise_precontact(result.T, T_grasp, T_obj, grid, geometry, width, checked, table_z, segments, scene)
     return dataclasses.replace(retry, losses_before=result.losses_before)

@@ -43,6 +43,7 @@ import torch
 from warped.errors import ConfigError
 from warped.formats.robot_demo import MAX_WIDTH_M
 from warped.grasp.adam import DecayingAdam
+from warped.grasp.fixtures import NO_COLLIDERS, SceneColliders
 from warped.grasp.gripper_geometry import GripperGeometry
 from warped.grasp.precontact import ACTIVE_BAND_M, penetration, so3_exp_t, table_penetration
 from warped.grasp.sdf import SdfGrid, trilinear
@@ -238,6 +239,7 @@ def refine_grasp(
     geometry: GripperGeometry,
     config: GraspConfig = GraspConfig(),
     table_z: float | None = None,
+    scene: SceneColliders = NO_COLLIDERS,
 ) -> GraspResult:
     """Optimise the TCP pose and pad width at the contact start.
 
@@ -250,6 +252,8 @@ def refine_grasp(
         T_obj: (4, 4) object pose at the contact start, base frame.
         grid: the object's SDF grid; geometry: the gripper's.
         table_z: height (m, base frame) of the resting surface, or None for none.
+        scene: the scene's other objects (base frame), kept ``FIXTURE_CLEARANCE_M`` off with
+            the table's weight (the ``table`` loss holds both).
 
     Returns:
         :class:`GraspResult`.
@@ -289,7 +293,7 @@ def refine_grasp(
         surface_base = surface @ R.T + p
         near = surface_base if active is None else surface_base.index_select(0, active)
         col = penetration(grid, values, T_inv, near)
-        table = table_penetration(surface_base, table_z)
+        table = table_penetration(surface_base, table_z) + scene.penetration(surface_base)
         total = (
             config.lambda_contact * contact
             + config.lambda_width * g

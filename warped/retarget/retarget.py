@@ -70,6 +70,7 @@ from warped.retarget.keyframes import interpolate_se3, keyframe_indices
 from warped.retarget.track_prep import (
     denoise_objects,
     grasp_keypoints,
+    other_objects,
     retreat_poses,
     smooth_tcp,
     to_base,
@@ -202,6 +203,7 @@ def retarget_track(track: HandObjectTrack | str | Path, config: RetargetConfig =
     grid = sdf_grid(mesh, name=f"{name}: object '{track.manipulated}'")
     geometry = gripper_geometry()
     table_z = float(get_task(track.task).table_height)
+    scene = other_objects(track, T_obj, cs)
 
     # 4. The hand must actually reach the object while it moves.
     tips_obj = np.einsum(
@@ -234,7 +236,9 @@ def retarget_track(track: HandObjectTrack | str | Path, config: RetargetConfig =
     T_start = snap_closing_axis(T_hand_cs, normals_base[idx]).copy()
     # The refinement starts with the pads' centre between the two contact patches.
     T_start[:3, 3] = contacts.mean(axis=(0, 1))
-    grasp = refine_grasp(T_start, float(w_hand_cs), contacts, T_man[cs], grid, geometry, config.grasp, table_z=table_z)
+    grasp = refine_grasp(
+        T_start, float(w_hand_cs), contacts, T_man[cs], grid, geometry, config.grasp, table_z=table_z, scene=scene
+    )
     w_open = float(min(grasp.width + config.pregrasp_margin_m, MAX_WIDTH_M))
 
     # 6. Keyframes; the pre-contact ones optimised toward the grasp.
@@ -245,7 +249,9 @@ def retarget_track(track: HandObjectTrack | str | Path, config: RetargetConfig =
     # it ends exactly at the grasp instead of jumping onto it in the last keyframe.
     T_approach = T_hand[pre] @ (invert(T_hand[cs]) @ grasp.T)
     t_pre = np.append(track.t[pre], track.t[cs])
-    result = plan_approach(t_pre, T_approach, grasp.T, T_man[pre], grid, geometry, w_open, config.precontact, table_z)
+    result = plan_approach(
+        t_pre, T_approach, grasp.T, T_man[pre], grid, geometry, w_open, config.precontact, table_z, scene
+    )
     # 7. Contact: rigid following; after: the retreat.
     T_key = np.empty((keys.shape[0], 4, 4))
     T_key[keys < cs] = result.T
