@@ -55,3 +55,19 @@ def test_penetration_has_a_gradient_out_of_the_box_and_nothing_without_colliders
     np.testing.assert_allclose(p.grad.numpy()[0, 0], [-1.0, 0.0, 0.0])  # descending it moves the point out along +x
     assert float(NO_COLLIDERS.penetration(p.detach())) == 0.0
     assert np.isinf(float(NO_COLLIDERS.distance(p.detach())[0, 0]))
+
+
+def test_the_near_pairs_count_all_the_penetration() -> None:
+    obj = load_object("dish_rack", compute_hulls=False)
+    scene = scene_colliders({"dish_rack": (obj.primitives, np.eye(4))})
+    P = torch.as_tensor(np.random.default_rng(1).uniform(-0.5, 0.5, (4000, 3)) * obj.extent_m)
+    i, b = scene.near_pairs(P.reshape(40, 100, 3), 0.03)
+    assert 0 < i.numel() < 0.5 * P.shape[0] * len(scene.names)  # a few pairs, not all of them
+    total = float(scene.penetration(P[None])[0])
+    assert total > 0.01
+    assert float(scene.pair_penetration(P[i], b)) == pytest.approx(total, rel=1e-12)
+    # Every pair left out is farther than the band.
+    d = scene.distances(P)
+    left = torch.ones_like(d, dtype=torch.bool)
+    left[i, b] = False
+    assert float(d[left].min()) >= 0.03

@@ -154,11 +154,13 @@ def replan_approach(
 
     The initial guess is the demo's own approach with a correction that fades from the new
     start to the new grasp (min-jerk); the optimisation (funnel toward that guess, the
-    object's SDF, the table plane, smoothness) then keeps the gripper out of the object and
-    the table; the result is interpolated through its keyframes (C2 on SE(3)), ending
-    exactly at the grasp pose. Returns the new demo and the optimiser's losses after.
+    object's SDF, the table plane, the other objects' colliders, smoothness) then keeps the
+    gripper out of the object, the table and the fixtures; the result is interpolated
+    through its keyframes (C2 on SE(3)), ending exactly at the grasp pose. Returns the new
+    demo and the optimiser's losses after.
     """
     from warped.assets.objects import load_object
+    from warped.grasp.fixtures import task_colliders
     from warped.grasp.gripper_geometry import gripper_geometry
     from warped.grasp.precontact import optimise_precontact
     from warped.grasp.sdf import sdf_grid
@@ -188,6 +190,7 @@ def replan_approach(
         width,
         AUGMENT_PRECONTACT,
         table_z=float(task.table_height),
+        scene=task_colliders(task, demo.T_obj, man, cs),
     )
     # The optimiser's corrections at the keyframes (none at the fixed start and grasp),
     # interpolated C2 and applied to every frame of the guess: where nothing collides the

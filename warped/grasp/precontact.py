@@ -267,7 +267,8 @@ def optimise_precontact(
     seg = torch.arange(K) if segments is None else torch.as_tensor(np.flatnonzero(segments))
     T_inv_chk = torch.cat([T_inv] + [T_inv[seg]] * len(config.between_keys))
     n_chk = T_inv_chk.shape[0]
-    everything = torch.ones(n_chk, pts_tcp.shape[0], dtype=torch.bool)
+    n_pts = pts_tcp.shape[0]
+    everything = torch.ones(n_chk, n_pts, dtype=torch.bool)
 
     def checked(R: torch.Tensor, p: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(M, 3, 3), (M, 3): the keyframes, then the points ``between_keys`` of the way from
@@ -284,7 +285,11 @@ def optimise_precontact(
         _, p_chk0 = checked(R_hat, p_hat)
         margin = config.clearance_m * ((p_chk0 - p_end).norm(dim=-1) / CLEARANCE_TAPER_M).clamp(max=1.0)
 
-    def losses(active: torch.Tensor = everything, active_scene: torch.Tensor = everything) -> dict[str, torch.Tensor]:
+    def losses(
+        active: torch.Tensor = everything, scene_pairs: tuple[torch.Tensor, torch.Tensor] | None = None
+    ) -> dict[str, torch.Tensor]:
+        """The loss terms; collisions on the ``active`` (checked pose, point) pairs and on the
+        scene's ``scene_pairs`` (flat checked-pose x point index, primitive; None: all)."""
         R = R_hat @ so3_exp_t(d_r)
         p = p_hat + d_p
         funnel = (
@@ -306,10 +311,12 @@ def optimise_precontact(
         else:  # only the heights matter: row 2 of each rotation
             z = R[:, 2, :] @ pts_tcp.T + p[:, 2:3]
             table = torch.relu(table_z + TABLE_CLEARANCE_M - z).sum()
-        k_idx, v_idx = torch.nonzero(active_scene, as_tuple=True)
-        if k_idx.numel() and not scene.empty:
+        if scene_pairs is None:
+            table = table + scene.penetration(pts_tcp @ R_chk.transpose(-1, -2) + p_chk[:, None, :]).sum()
+        elif scene_pairs[0].numel():
+            k_idx, v_idx = scene_pairs[0] // n_pts, scene_pairs[0] % n_pts
             pts = (R_chk[k_idx] * pts_tcp[v_idx, None, :]).sum(-1) + p_chk[k_idx]
-            table = table + scene.penetration(pts[None])[0]
+            table = table + scene.pair_penetration(pts, scene_pairs[1])
         R_all = torch.cat([R, R_end[None]])
         p_all = torch.cat([p, p_end[None]])
         smooth = ((p_all[1:] - p_all[:-1]) ** 2).sum() + so3_angle_sq(R_all[:-1].transpose(-1, -2) @ R_all[1:]).sum()
@@ -327,16 +334,16 @@ def optimise_precontact(
     before = as_floats(losses())
     # Linear decay to zero, so the result settles instead of bouncing at the lr scale.
     opt = DecayingAdam([([d_p, d_r], config.lr)], config.iterations)
-    active = active_scene = everything
+    active, scene_pairs = everything, None
     for it in range(config.iterations):
         if it % ACTIVE_REFRESH == 0:
             with torch.no_grad():
                 R_chk, p_chk = checked(R_hat @ so3_exp_t(d_r), p_hat + d_p)
                 active = _near(grid, values, T_inv_chk, pts_tcp, R_chk, p_chk)
                 if not scene.empty:
-                    active_scene = scene.distance(pts_tcp @ R_chk.transpose(-1, -2) + p_chk[:, None, :]) < ACTIVE_BAND_M
+                    scene_pairs = scene.near_pairs(pts_tcp @ R_chk.transpose(-1, -2) + p_chk[:, None, :], ACTIVE_BAND_M)
         opt.zero_grad()
-        losses(active, active_scene)["total"].backward()
+        losses(active, scene_pairs)["total"].backward()
         opt.step()
     with torch.no_grad():
         after = as_floats(losses())

@@ -40,10 +40,10 @@ def path_clearance(
     width: float,
     scene: SceneColliders = NO_COLLIDERS,
 ) -> np.ndarray:
-    """(M,) the smallest signed distance (m) of the gripper's surface to the object and the
-    scene's other objects at M samples of the spline through ``T_key`` (K, 4, 4) at
-    ``t_key`` (K,), the last sample at the last key; each sample in the object pose
-    ``T_obj`` (K, 4, 4) of the key before it."""
+    """(M,) the smallest signed distance (m) of the gripper's surface to the object, or to
+    the scene's other objects where that one is below 0, at M samples of the spline through
+    ``T_key`` (K, 4, 4) at ``t_key`` (K,), the last sample at the last key; each sample in
+    the object pose ``T_obj`` (K, 4, 4) of the key before it."""
     n = len(t_key)
     t = np.linspace(t_key[0], t_key[-1], (n - 1) * CHECK_PER_INTERVAL + 1)
     dense = interpolate_se3(t_key, T_key, t)
@@ -55,9 +55,13 @@ def path_clearance(
     clear = grid.query_np(local.reshape(-1, 3)).reshape(len(t), -1).min(axis=1)
     if scene.empty:
         return clear
+    # The scene's distance only where it is under 0 matters (the retry's test): exact on the
+    # pairs of a point and a primitive nearer than that, ignored elsewhere.
+    i, b = scene.near_pairs(torch.as_tensor(world), 0.0)
+    pts = torch.as_tensor(world.reshape(-1, 3))
     with torch.no_grad():
-        to_scene = scene.distance(torch.as_tensor(world)).min(-1).values.numpy()
-    return np.minimum(clear, to_scene)
+        d = torch.full((pts.shape[0],), np.inf, dtype=pts.dtype).index_reduce_(0, i, scene.distances(pts[i], b), "amin")
+    return np.minimum(clear, d.reshape(len(t), -1).min(-1).values.numpy())
 
 
 def plan_approach(

@@ -277,8 +277,11 @@ def refine_grasp(
     # The width in metres (so one lr fits pose and width), clamped to the stroke.
     z_w = torch.tensor(float(np.clip(width_init, 0.0, MAX_WIDTH_M)), dtype=dt, requires_grad=True)
 
-    def losses(active: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
-        """The loss terms; the collision term on the surface points ``active`` (indices; None: all)."""
+    def losses(
+        active: torch.Tensor | None = None, scene_pairs: tuple[torch.Tensor, torch.Tensor] | None = None
+    ) -> dict[str, torch.Tensor]:
+        """The loss terms; the collision term on the surface points ``active`` (indices) and
+        the scene's on ``scene_pairs`` (point index, primitive); None: all."""
         R = R0 @ so3_exp_t(d_r)
         p = p0 + d_p
         g = z_w.clamp(0.0, MAX_WIDTH_M)
@@ -293,7 +296,11 @@ def refine_grasp(
         surface_base = surface @ R.T + p
         near = surface_base if active is None else surface_base.index_select(0, active)
         col = penetration(grid, values, T_inv, near)
-        table = table_penetration(surface_base, table_z) + scene.penetration(surface_base)
+        table = table_penetration(surface_base, table_z)
+        if scene_pairs is None:
+            table = table + scene.penetration(surface_base)
+        else:
+            table = table + scene.pair_penetration(surface_base.index_select(0, scene_pairs[0]), scene_pairs[1])
         total = (
             config.lambda_contact * contact
             + config.lambda_width * g
@@ -317,8 +324,9 @@ def refine_grasp(
                 surface = geometry.surface_points(z_w.clamp(0.0, MAX_WIDTH_M)) @ (R0 @ so3_exp_t(d_r)).T + p0 + d_p
                 d = trilinear(values, grid.origin, grid.spacing, surface @ T_inv[:3, :3].T + T_inv[:3, 3])
                 active = torch.nonzero(d < ACTIVE_BAND_M)[:, 0]
+                scene_pairs = scene.near_pairs(surface[None], ACTIVE_BAND_M) if not scene.empty else None
         opt.zero_grad()
-        losses(active)["total"].backward()
+        losses(active, scene_pairs)["total"].backward()
         opt.step()
     with torch.no_grad():
         after = as_floats(losses())

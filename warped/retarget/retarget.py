@@ -54,6 +54,7 @@ from warped.formats.hand_object_track import HandObjectTrack, load_track
 from warped.formats.robot_demo import MAX_WIDTH_M, RobotDemo, save_demo
 from warped.geometry import interpolate_poses, invert, transform_points
 from warped.geometry.contact import ContactConfig, detect_contact
+from warped.grasp.fixtures import task_colliders
 from warped.grasp.gripper_geometry import gripper_geometry
 from warped.grasp.precontact import PrecontactConfig
 from warped.grasp.sdf import sdf_grid
@@ -70,7 +71,6 @@ from warped.retarget.keyframes import interpolate_se3, keyframe_indices
 from warped.retarget.track_prep import (
     denoise_objects,
     grasp_keypoints,
-    other_objects,
     retreat_poses,
     smooth_tcp,
     to_base,
@@ -202,8 +202,9 @@ def retarget_track(track: HandObjectTrack | str | Path, config: RetargetConfig =
     mesh = track_object_mesh(track, track.manipulated)
     grid = sdf_grid(mesh, name=f"{name}: object '{track.manipulated}'")
     geometry = gripper_geometry()
-    table_z = float(get_task(track.task).table_height)
-    scene = other_objects(track, T_obj, cs)
+    task = get_task(track.task)
+    table_z = float(task.table_height)
+    scene = task_colliders(task, T_obj, track.manipulated, cs)  # the rack, the plate
 
     # 4. The hand must actually reach the object while it moves.
     tips_obj = np.einsum(
@@ -261,7 +262,7 @@ def retarget_track(track: HandObjectTrack | str | Path, config: RetargetConfig =
     T_key[during] = T_man[keys[during]] @ invert(T_man[cs]) @ grasp.T
     T_release = T_man[ce] @ invert(T_man[cs]) @ grasp.T
     after = keys > ce
-    plan = get_task(track.task).plan
+    plan = task.plan
     T_key[after] = retreat_poses(
         T_release,
         config.slowdown * (track.t[keys[after]] - track.t[ce]),

@@ -13,7 +13,6 @@ from warped.assets.objects import load_object, track_object_mesh
 from warped.errors import RetargetError
 from warped.formats.hand_object_track import ASSET_PREFIX, HandObjectTrack
 from warped.geometry import invert, make_pose, min_jerk, transform_points
-from warped.grasp.fixtures import SceneColliders, scene_colliders
 from warped.retarget.smoothing import mean_pose, smooth_points, smooth_poses
 from warped.tasks.registry import get_task
 
@@ -63,21 +62,6 @@ def twin_object_poses(
             poses[name] = T @ make_pose(np.eye(3), centre)
             frames[name] = "mesh_bbox"
     return poses, frames
-
-
-def other_objects(track: HandObjectTrack, T_obj: dict[str, np.ndarray], cs: int) -> SceneColliders:
-    """The colliders of the track's objects other than the manipulated one, at their poses
-    (twin object frames, base frame) at frame ``cs``: the twin's own primitive colliders of
-    the task's assets. An asset that collides through convex hulls instead has none here
-    (no built-in fixture does)."""
-    task = get_task(track.task)
-    objects = {}
-    for name, T in T_obj.items():
-        if name == track.manipulated:
-            continue
-        prims = load_object(task.objects[name].asset, compute_hulls=False).primitives or ()
-        objects[name] = (prims, T[cs])
-    return scene_colliders(objects)
 
 
 def denoise_objects(
