@@ -72,10 +72,19 @@ def _scores(demo, gt, track) -> dict:
     t0 = demo.provenance["human_time"]["t0"]
     # The TCP at the human's contact start (robot time = slowdown x human time).
     slow = demo.provenance["config"]["slowdown"]
-    k = int(np.argmin(np.abs(demo.t - slow * (track.t[cs_h] - t0))))
+    t_robot = slow * (track.t[cs_h] - t0)
+    retime = demo.provenance.get("retime") or {}
+    if retime.get("slowed"):  # slowed where the arm could not follow: the demo's clock from the 3x one
+        t_robot = float(np.interp(t_robot, retime["t_3x"], retime["t"]))
+    k = int(np.argmin(np.abs(demo.t - t_robot)))
     T = demo.T_tcp[k]
     w = float(demo.provenance["grasp"]["width_m"])
-    pads = [T[:3, 3] + s * 0.5 * w * T[:3, 1] for s in (1.0, -1.0)]
+    # The pads' centres from the G1's linkage at that width (+y pad first): on their arc
+    # they sit up to 6 mm off the TCP's xy plane, so TCP +- w/2 y is not where they are.
+    from warped.grasp.gripper_geometry import gripper_geometry
+
+    centres = gripper_geometry().pad_points(w).numpy().mean(axis=1)  # (2, 3), TCP frame
+    pads = [T[:3, :3] @ c + T[:3, 3] for c in centres]
     out = {"contact_err": max(abs(cs_h - gt.contact_start), abs(ce_h - gt.contact_end))}
     c = gt.contact_centroids_base
     if "thumb" in c:

@@ -60,7 +60,9 @@ def path_clearance(
     i, b = scene.near_pairs(torch.as_tensor(world), 0.0)
     pts = torch.as_tensor(world.reshape(-1, 3))
     with torch.no_grad():
-        d = torch.full((pts.shape[0],), np.inf, dtype=pts.dtype).index_reduce_(0, i, scene.distances(pts[i], b), "amin")
+        d = torch.full((pts.shape[0],), np.inf, dtype=pts.dtype).scatter_reduce_(
+            0, i, scene.distances(pts[i], b), "amin"
+        )
     return np.minimum(clear, d.reshape(len(t), -1).min(-1).values.numpy())
 
 

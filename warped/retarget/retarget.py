@@ -28,7 +28,9 @@ The steps, in order:
    task plan's retreat (:func:`~warped.retarget.track_prep.retreat_poses`), as a robot would, rather than copying the
    hand's sweep away (which runs the gripper into the object or the fixture).
 8. The keyframes are interpolated C2 on SE(3) at 30 Hz *robot* time, robot t = 3 x human t
-   (``slowdown``); the human time is kept in the provenance.
+   (``slowdown``); the human time is kept in the provenance. Where the xArm7 could not
+   follow that pace (near a singularity), the demo is slowed down there, its path kept
+   (``retime``; the provenance's ``retime`` maps the two clocks).
 9. The gripper: closed (command width 0, docs/conventions.md) from t_s to t_e, open at the refined
    grasp width plus ``pregrasp_margin_m`` otherwise, except that the close command leads
    t_s by the time the G1 needs to close that margin (:func:`close_lead_s`). A hand's
@@ -77,6 +79,7 @@ from warped.retarget.track_prep import (
     twin_object_poses,
 )
 from warped.tasks.registry import get_task
+from warped.twin.retime import retime_for_limits
 
 
 @dataclass(frozen=True)
@@ -112,6 +115,9 @@ class RetargetConfig:
         gripper_speed_mps: the closing speed the close command's lead is sized for, m/s
             (default: the slowest G1 speed the twin's perturbations sample, so the pads
             are on the object at t_s on every replay).
+        retime: slow the demo down where the xArm7 would pass 80% of its joint speed,
+            joint acceleration or TCP speed limits (:func:`warped.twin.retime.retime_for_limits`:
+            near a singularity a slow TCP asks for fast joints); the path stays the same.
     """
 
     contact: ContactConfig = field(default_factory=ContactConfig)
@@ -127,6 +133,7 @@ class RetargetConfig:
     object_smooth_frames: float = 0.0
     static_smooth_frames: float = 5.0
     grasp_window_frames: int = 10
+    retime: bool = True
     gripper_speed_mps: float = field(default_factory=lambda: _slowest_gripper_speed())
 
     def __post_init__(self) -> None:
@@ -278,21 +285,27 @@ def retarget_track(track: HandObjectTrack | str | Path, config: RetargetConfig =
     n_robot = int(np.floor(tau_key[-1] * config.fps + 1e-9)) + 1
     tau = np.arange(n_robot) / config.fps
     T_tcp = interpolate_se3(tau_key, T_key, tau)
+    # ``s``: where each frame falls on the 3x clock (the frames themselves are 1/fps apart).
+    timing = retime_for_limits(tau, T_tcp) if config.retime else None
+    s = tau
+    if timing is not None and timing.changed:
+        s = timing.s
+        T_tcp = interpolate_se3(tau_key, T_key, s)
     T_obj_out = {}
     for obj, T in T_obj.items():
         # The manipulated object moves with the gripper: the same keyframes and spline;
         # static ones are resampled from every frame.
         T_obj_out[obj] = (
-            interpolate_se3(tau_key, T[keys], tau) if obj == track.manipulated else interpolate_poses(tau_human, T, tau)
+            interpolate_se3(tau_key, T[keys], s) if obj == track.manipulated else interpolate_poses(tau_human, T, s)
         )
 
     # 9. The gripper.
     tau_s, tau_e = tau_human[cs], tau_human[ce]
     # The close command leads t_s (module docstring, step 9); never before the first frame.
     tau_close = max(tau_s - close_lead_s(config), 0.0)
-    closed = (tau >= tau_close - 1e-9) & (tau <= tau_e + 1e-9)
+    closed = (s >= tau_close - 1e-9) & (s <= tau_e + 1e-9)
     if not closed.any():
-        closed[int(np.argmin(np.abs(tau - tau_s)))] = True
+        closed[int(np.argmin(np.abs(s - tau_s)))] = True
     width = np.where(closed, 0.0, w_open)
     idx = np.flatnonzero(closed)
     elapsed = time.perf_counter() - t_start
@@ -304,7 +317,8 @@ def retarget_track(track: HandObjectTrack | str | Path, config: RetargetConfig =
             "t0": t0,
             "t_end": float(track.t[-1]),
             "fps": track.fps,
-            "robot_t_is": f"{config.slowdown:g} x (human t - t0)",
+            "robot_t_is": f"{config.slowdown:g} x (human t - t0)"
+            + (", then slowed where the arm could not follow (see 'retime')" if s is not tau else ""),
         },
         "human_contact_frames": [int(cs), int(ce)],
         "close_lead_s": round(float(tau_s - tau_close), 6),
@@ -322,12 +336,13 @@ def retarget_track(track: HandObjectTrack | str | Path, config: RetargetConfig =
             "losses_after": result.losses_after,
         },
         "keyframes": keys.tolist(),
+        "retime": timing.provenance(config.fps) if timing is not None else None,
         "config": asdict(config),
         "retarget_seconds": round(elapsed, 4),
     }
     return RobotDemo(
         task=track.task,
-        t=tau,
+        t=np.arange(len(s)) / config.fps,
         T_tcp=T_tcp,
         gripper_width=width,
         gripper_closed=closed,

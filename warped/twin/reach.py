@@ -12,14 +12,15 @@ from warped.twin.limits import XARM7_LIMITS, RobotLimits, servo_targets
 
 
 @lru_cache(maxsize=1)
-def _robot_controller() -> CartesianController:
+def robot_controller() -> CartesianController:
+    """The twin's one Cartesian controller on the arm's model alone (no scene), shared."""
     model = robot.load_robot_model()
     return CartesianController(model, robot.ARM_JOINTS, robot.TCP_SITE)
 
 
 def follows_smoothly(T_tcp: np.ndarray) -> bool:
     """True when the arm reaches every pose of T_tcp (T, 4, 4) without a joint jump."""
-    ik = _robot_controller().solve_trajectory(T_tcp, robot.HOME_QPOS)
+    ik = robot_controller().solve_trajectory(T_tcp, robot.HOME_QPOS)
     return bool(ik.reached.all() and not ik.jump.any())
 
 
@@ -28,7 +29,7 @@ def follows_within_limits(
 ) -> bool:
     """True when the arm follows T_tcp (T, 4, 4) at times t (T,), s, smoothly (:func:`follows_smoothly`)
     with servo targets at ``rate_hz`` within the arm's joint speed and acceleration limits."""
-    ik = _robot_controller().solve_trajectory(T_tcp, robot.HOME_QPOS, t)
+    ik = robot_controller().solve_trajectory(T_tcp, robot.HOME_QPOS, t)
     if not (ik.reached.all() and not ik.jump.any()):
         return False
     servo = servo_targets(t, ik.q, rate_hz)
