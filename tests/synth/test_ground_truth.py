@@ -28,7 +28,8 @@ def test_deterministic_per_seed_and_different_across_seeds() -> None:
 
 
 def test_the_pinch_is_on_the_plans_grasped_part() -> None:
-    gt = cached_gt("rotate_box", 2)
+    gt = cached_gt("rotate_box", 3)
+    assert gt.grasp["kind"] == "pinch"  # seed 3 draws one (seed 2 a palm push)
     spec = get_task("rotate_box")
     T_obj0 = gt.to_base(gt.T_obj["box"][0])
     T_grasp = T_obj0 @ spec.plan.T_obj_tcp

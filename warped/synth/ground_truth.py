@@ -26,6 +26,7 @@ true scale is ``s`` metres per mesh unit and the mesh's own frame sits at
 
 from __future__ import annotations
 
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -192,12 +193,16 @@ def generate_ground_truth(task_name: str, seed: int, pad_to_s: float | None = No
 
     Args:
         task_name: a built-in task or a task file.
-        seed: every part draws from its own stream, ``numpy.random.default_rng([seed, k])``.
+        seed: every part draws from its own stream, ``numpy.random.default_rng([seed, k])``;
+            the grasp's also keyed by the task's name.
         pad_to_s: lengthen the idle lead-in and tail to at least this duration, s.
     """
     spec = get_task(task_name)
-    # One stream per part, so that e.g. the hand of seed 3 is the same in every task.
-    r_init, r_motion, r_hand, r_frame, r_camera, r_grasp = (np.random.default_rng([int(seed), k]) for k in range(6))
+    # One stream per part, so that e.g. the hand of seed 3 is the same in every task. The
+    # grasp's stream is the task's own: with one stream for all, whether a seed drew a
+    # grasp a gripper cannot take was the same in every task (seeds 1044, 1100: all five).
+    r_init, r_motion, r_hand, r_frame, r_camera = (np.random.default_rng([int(seed), k]) for k in range(5))
+    r_grasp = np.random.default_rng([int(seed), 5, zlib.crc32(spec.name.encode())])
     init = sample_initial_state(spec, r_init)
     shape = sample_hand_shape(r_hand)
     model = hand_model()
