@@ -311,7 +311,9 @@ def optimise_precontact(
         else:  # only the heights matter: row 2 of each rotation
             z = R[:, 2, :] @ pts_tcp.T + p[:, 2:3]
             table = torch.relu(table_z + TABLE_CLEARANCE_M - z).sum()
-        if scene_pairs is None:
+        if scene.empty:
+            pass
+        elif scene_pairs is None:
             table = table + scene.penetration(pts_tcp @ R_chk.transpose(-1, -2) + p_chk[:, None, :]).sum()
         elif scene_pairs[0].numel():
             k_idx, v_idx = scene_pairs[0] // n_pts, scene_pairs[0] % n_pts

@@ -297,7 +297,9 @@ def refine_grasp(
         near = surface_base if active is None else surface_base.index_select(0, active)
         col = penetration(grid, values, T_inv, near)
         table = table_penetration(surface_base, table_z)
-        if scene_pairs is None:
+        if scene.empty:
+            pass
+        elif scene_pairs is None:
             table = table + scene.penetration(surface_base)
         else:
             table = table + scene.pair_penetration(surface_base.index_select(0, scene_pairs[0]), scene_pairs[1])
