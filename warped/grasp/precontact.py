@@ -132,7 +132,7 @@ ACTIVE_REFRESH = 20
 ACTIVE_BAND_M = 0.03
 
 
-def _near(
+def near_points(
     grid: SdfGrid, values: torch.Tensor, T_inv: torch.Tensor, pts_tcp: torch.Tensor, R: torch.Tensor, p: torch.Tensor
 ) -> torch.Tensor:
     """(K, N) bool: gripper points within ACTIVE_BAND_M of the object at poses (R, p)."""
@@ -341,7 +341,7 @@ def optimise_precontact(
         if it % ACTIVE_REFRESH == 0:
             with torch.no_grad():
                 R_chk, p_chk = checked(R_hat @ so3_exp_t(d_r), p_hat + d_p)
-                active = _near(grid, values, T_inv_chk, pts_tcp, R_chk, p_chk)
+                active = near_points(grid, values, T_inv_chk, pts_tcp, R_chk, p_chk)
                 if not scene.empty:
                     scene_pairs = scene.near_pairs(pts_tcp @ R_chk.transpose(-1, -2) + p_chk[:, None, :], ACTIVE_BAND_M)
         opt.zero_grad()

@@ -45,8 +45,8 @@ from warped.formats.robot_demo import MAX_WIDTH_M
 from warped.grasp.adam import DecayingAdam
 from warped.grasp.fixtures import NO_COLLIDERS, SceneColliders
 from warped.grasp.gripper_geometry import GripperGeometry
-from warped.grasp.precontact import ACTIVE_BAND_M, penetration, so3_exp_t, table_penetration
-from warped.grasp.sdf import SdfGrid, trilinear
+from warped.grasp.precontact import ACTIVE_BAND_M, near_points, penetration, so3_exp_t, table_penetration
+from warped.grasp.sdf import SdfGrid
 
 if TYPE_CHECKING:
     import trimesh
@@ -320,13 +320,15 @@ def refine_grasp(
     # Linear decay to zero: Adam's steps are about lr whatever the gradient, so at a
     # constant lr the width would keep bouncing between contact and collision.
     opt = DecayingAdam([([d_p, z_w], config.lr), ([d_r], config.lr_rotation)], config.iterations)
+    scene_pairs = None
     for it in range(config.iterations):
         if it % ACTIVE_REFRESH == 0:  # only points near the object can enter it before the next refresh
             with torch.no_grad():
-                surface = geometry.surface_points(z_w.clamp(0.0, MAX_WIDTH_M)) @ (R0 @ so3_exp_t(d_r)).T + p0 + d_p
-                d = trilinear(values, grid.origin, grid.spacing, surface @ T_inv[:3, :3].T + T_inv[:3, 3])
-                active = torch.nonzero(d < ACTIVE_BAND_M)[:, 0]
-                scene_pairs = scene.near_pairs(surface[None], ACTIVE_BAND_M) if not scene.empty else None
+                R, p = R0 @ so3_exp_t(d_r), p0 + d_p
+                surface_tcp = geometry.surface_points(z_w.clamp(0.0, MAX_WIDTH_M))
+                active = torch.nonzero(near_points(grid, values, T_inv[None], surface_tcp, R[None], p[None])[0])[:, 0]
+                if not scene.empty:
+                    scene_pairs = scene.near_pairs((surface_tcp @ R.T + p)[None], ACTIVE_BAND_M)
         opt.zero_grad()
         losses(active, scene_pairs)["total"].backward()
         opt.step()
