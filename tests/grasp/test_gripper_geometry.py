@@ -97,7 +97,7 @@ def test_a_knuckle_inside_an_object_is_a_penetration_for_the_losses() -> None:
     T_obj_inv = torch.as_tensor(np.linalg.inv(np.block([[np.eye(3), centre[:, None]], [np.zeros((1, 3)), 1.0]])))
     geo = gripper_geometry()
     surface = geo.surface_points(width)
-    depth = float(penetration(grid, grid.torch_values(), T_obj_inv, surface))
+    depth = float(penetration(grid, T_obj_inv, surface))
     assert depth > 1e-3
     # Every point inside the block is a point of the knuckle's box: the knuckles alone make this loss.
     inside = surface.numpy()[grid.query_np(surface.numpy() - centre) < 0]

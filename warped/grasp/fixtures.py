@@ -21,6 +21,7 @@ import numpy as np
 import torch
 
 if TYPE_CHECKING:
+    from warped.grasp.point_clusters import PosedPoints
     from warped.tasks.schema import TaskSpec
 
 #: Clearance (m) kept from the other objects, as from the table
@@ -53,17 +54,36 @@ class SceneColliders:
 
     def distances(self, points: torch.Tensor, prim: torch.Tensor | slice = slice(None)) -> torch.Tensor:
         """Signed distances of ``points`` (..., 3) to the primitives ``prim``: (..., B) for a
-        slice, or (...,) for an index per point (same shape as ``points[..., 0]``)."""
-        R, p, half, cyl = self.R_inv[prim], self.p_inv[prim], self.half[prim], self.is_cylinder[prim]
+        slice, or (...,) for an index per point (same shape as ``points[..., 0]``);
+        differentiable in the points for an index per point."""
         if isinstance(prim, slice):
-            local = torch.einsum("bij,...j->...bi", R, points) + p  # (..., B, 3)
+            return torch.from_numpy(self.distances_np(points.detach().numpy(), prim))
+        from warped.grasp.rigid_penetration import distance_op
+
+        idx = np.asarray(prim).reshape(-1)
+        return distance_op(points, lambda x: self.distance_and_gradient(x, idx))
+
+    def distances_np(self, points: np.ndarray, prim: np.ndarray | slice = slice(None)) -> np.ndarray:
+        """:meth:`distances` in numpy, no gradient."""
+        pts = np.asarray(points, float)
+        R, p, half, cyl = (a.numpy()[prim] for a in (self.R_inv, self.p_inv, self.half, self.is_cylinder))
+        if isinstance(prim, slice):
+            local = np.einsum("bij,...j->...bi", R, pts) + p  # (..., B, 3)
         else:
-            local = (R * points[..., None, :]).sum(-1) + p
-        return _local_distance(local, half, cyl)
+            local = np.einsum("...ij,...j->...i", R, pts) + p
+        return _local_distance(local, half, cyl)[0]
+
+    def distance_and_gradient(self, points: np.ndarray, prim: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(Q,) signed distances of ``points`` (Q, 3) to their primitives ``prim`` (Q,) and
+        (Q, 3) their gradients, base frame."""
+        R, p, half, cyl = (a.numpy()[prim] for a in (self.R_inv, self.p_inv, self.half, self.is_cylinder))
+        local = np.einsum("qij,qj->qi", R, points) + p
+        d, g_local = _local_distance(local, half, cyl, with_gradient=True)
+        return d, np.einsum("qij,qi->qj", R, g_local)  # R_inv^T g: back to the base frame
 
     def distance(self, points: torch.Tensor) -> torch.Tensor:
         """Signed distance (...,) m of base-frame ``points`` (..., 3) to the nearest primitive
-        (negative inside; +inf without primitives). Differentiable in ``points``."""
+        (negative inside; +inf without primitives)."""
         if self.empty:
             return torch.full(points.shape[:-1], float("inf"), dtype=points.dtype)
         return self.distances(points).min(-1).values
@@ -71,7 +91,7 @@ class SceneColliders:
     def penetration(self, points: torch.Tensor, clearance: float = FIXTURE_CLEARANCE_M) -> torch.Tensor:
         """Depth (m) of base-frame ``points`` (..., N, 3) inside each primitive grown by
         ``clearance``, summed over the points and the primitives (a point in two overlapping
-        bars counts in both), per pose (...,); zeros without primitives."""
+        bars counts in both), per pose (...,); zeros without primitives. Differentiable in the points."""
         lead = points.shape[:-2]
         if self.empty:
             return torch.zeros(lead, dtype=points.dtype)
@@ -81,22 +101,37 @@ class SceneColliders:
         depth = torch.relu(clearance - self.distances(flat.reshape(-1, 3)[i], b))
         return torch.zeros(flat.shape[0], dtype=points.dtype).index_add(0, i // n, depth).reshape(lead)
 
-    def near_pairs(self, points: torch.Tensor, band: float) -> tuple[torch.Tensor, torch.Tensor]:
+    def near_pairs(
+        self, points: "torch.Tensor | np.ndarray | PosedPoints", band: float
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """(flat point index ``k * N + v``, primitive index) of the pairs of ``points``
-        (K, N, 3: K poses of N points) and primitives closer than ``band`` (m): the only
-        pairs :meth:`pair_penetration` can count while no point moves ``band - clearance``.
-        Each pose's bounding sphere first, so exact distances are taken only between a pose's
-        points and the primitives near it."""
-        N = points.shape[1]
-        with torch.no_grad():
-            centre = points.mean(1)
-            radius = (points - centre[:, None, :]).norm(dim=-1).max(1).values
-            k, b = torch.nonzero(self.distances(centre) - radius[:, None] < band, as_tuple=True)
-            # Per near (pose, primitive): all the pose's points in the primitive's frame, batched.
-            local = points[k] @ self.R_inv[b].transpose(-1, -2) + self.p_inv[b][:, None, :]
-            keep = _local_distance(local, self.half[b][:, None, :], self.is_cylinder[b][:, None]) < band
-            pair, v = torch.nonzero(keep, as_tuple=True)
-        return k[pair] * N + v, b[pair]
+        (K, N, 3: K poses of N points, or a rigid set at K poses) and primitives closer than
+        ``band`` (m): the only pairs :meth:`pair_penetration` can count while no point moves
+        ``band - clearance``. Screened pose by pose (each pose's bounding sphere), then by
+        clusters of points (:mod:`warped.grasp.point_clusters`; the exact distance is
+        1-Lipschitz): exact distances are taken only near a primitive."""
+        from warped.grasp.point_clusters import PosedPoints, cluster_points
+
+        if not isinstance(points, PosedPoints):
+            points = PosedPoints.of(points.detach().numpy() if isinstance(points, torch.Tensor) else points)
+        K, N = points.n_poses, points.n_points
+        none = torch.zeros(0, dtype=torch.int64)
+        if self.empty or K == 0 or N == 0:
+            return none, none
+        clusters = cluster_points(points.local.reshape(-1, N, 3)[0])
+        centres, radii = points.cluster_bounds(clusters)  # (K, C, 3), (K, C)
+        # A pose's sphere: about its clusters' centres' mean, wide enough for every cluster.
+        middle = centres.mean(1)
+        reach = (np.sqrt(((centres - middle[:, None]) ** 2).sum(-1)) + radii).max(1)
+        k, b = np.nonzero(self.distances_np(middle) - reach[:, None] < band)
+        C = clusters.n_clusters
+        kk, bb = np.repeat(k, C), np.repeat(b, C)
+        cc = np.tile(np.arange(C), len(k))
+        near = self.distances_np(centres[kk, cc], bb) - radii[kk, cc] < band
+        owner, v = clusters.members(cc[near])
+        pose, prim = kk[near][owner], bb[near][owner]
+        keep = self.distances_np(points.at(pose, v), prim) < band
+        return torch.from_numpy(pose[keep] * N + v[keep]), torch.from_numpy(prim[keep])
 
     def pair_penetration(
         self, points: torch.Tensor, prim: torch.Tensor, clearance: float = FIXTURE_CLEARANCE_M
@@ -108,20 +143,37 @@ class SceneColliders:
         return torch.relu(clearance - self.distances(points, prim)).sum()
 
 
-def _local_distance(local: torch.Tensor, half: torch.Tensor, cyl: torch.Tensor) -> torch.Tensor:
+def _local_distance(
+    local: np.ndarray, half: np.ndarray, cyl: np.ndarray, with_gradient: bool = False
+) -> tuple[np.ndarray, np.ndarray | None]:
     """Signed distance (...,) of points ``local`` (..., 3) in their primitive's frame, of
-    half-sizes ``half`` (..., 3) and kind ``cyl`` (...,), all broadcast together."""
-    a = local.abs()
+    half-sizes ``half`` (..., 3) and kind ``cyl`` (...,), all broadcast together; with its
+    gradient (..., 3) in that frame when asked."""
+    a = np.abs(local)
     # A cylinder's cross-section is a disc: its first two "box" coordinates become the
     # radial distance (and a large negative), the formula then being the 2-D box of
     # (radius, half-height).
-    radial = torch.sqrt(local[..., 0] ** 2 + local[..., 1] ** 2 + 1e-18)
-    q0 = torch.where(cyl, radial, a[..., 0]) - half[..., 0]
-    q1 = torch.where(cyl, torch.full_like(radial, -1.0), a[..., 1] - half[..., 1])
+    radial = np.sqrt(local[..., 0] ** 2 + local[..., 1] ** 2 + 1e-18)
+    q0 = np.where(cyl, radial, a[..., 0]) - half[..., 0]
+    q1 = np.where(cyl, -1.0, a[..., 1] - half[..., 1])
     q2 = a[..., 2] - half[..., 2]
-    q = torch.stack([q0, q1, q2], -1)
-    outside = torch.sqrt((q.clamp(min=0.0) ** 2).sum(-1) + 1e-18) - 1e-9
-    return outside + q.max(-1).values.clamp(max=0.0)
+    q = np.stack(np.broadcast_arrays(q0, q1, q2), -1)
+    qp = np.maximum(q, 0.0)
+    norm = np.sqrt((qp * qp).sum(-1) + 1e-18)
+    inner = q.max(-1)
+    d = norm - 1e-9 + np.minimum(inner, 0.0)
+    if not with_gradient:
+        return d, None
+    dq = qp / norm[..., None]  # d(outside part)/dq
+    # Inside, the nearest face's coordinate carries the whole gradient.
+    dq += np.where((inner < 0.0)[..., None], np.eye(3)[q.argmax(-1)], 0.0)
+    s = np.sign(local)
+    cyl_b = np.broadcast_to(cyl, q0.shape)
+    g = np.zeros(q.shape)
+    g[..., 0] = np.where(cyl_b, dq[..., 0] * local[..., 0] / radial, dq[..., 0] * s[..., 0])
+    g[..., 1] = np.where(cyl_b, dq[..., 0] * local[..., 1] / radial, dq[..., 1] * s[..., 1])
+    g[..., 2] = dq[..., 2] * s[..., 2]
+    return d, g
 
 
 def scene_colliders(objects: dict[str, tuple[tuple, np.ndarray]]) -> SceneColliders:

@@ -140,6 +140,46 @@ class GripperGeometry:
             self._housing.shape[0]
             + sum(n + c["knuckle_pts"].shape[1] + c["inner_pts"].shape[1] for n, c in zip(self._n_geoms, self._chains))
         )
+        self._terms = self._quadratic_terms()
+
+    def _quadratic_terms(self) -> torch.Tensor:
+        """(3, 3, N + 2 x 50, 3): every point (surface, then the pads) as ``sum_ab c_a c_b
+        terms[a, b]`` of ``c = (1, sin theta, 1 - cos theta)``, theta the driver angle.
+
+        Each rotation of the chain is linear in ``c`` (Rodrigues), and a finger's is the
+        product of two: the points are a quadratic form in ``c``, so a width's points are
+        one weighted sum (an optimisation step reads them with 2 ops instead of 40).
+        """
+        n_all = self.n_surface_points + 2 * self.n_pad_points
+        terms = torch.zeros(3, 3, n_all, 3, dtype=torch.float64)
+
+        def put(a: int, b: int, block: torch.Tensor, rows: slice) -> None:
+            terms[a, b, rows] += block
+
+        n_h = self._housing.shape[0]
+        put(0, 0, self._housing, slice(0, n_h))
+        at = n_h
+        pad_at = self.n_surface_points
+        for ch, n_geoms in zip(self._chains, self._n_geoms):
+            K, F = ch["k_terms"], ch["f_terms"]
+            for rows, pts in (
+                (slice(at, at + n_geoms), ch["f_points"][:n_geoms]),
+                (slice(pad_at, pad_at + self.n_pad_points), ch["f_points"][n_geoms:]),
+            ):
+                put(0, 0, ch["k_pos"].expand(pts.shape[0], 3), rows)
+                for i in range(3):
+                    put(i, 0, (K[i] @ ch["f_pos"]).expand(pts.shape[0], 3), rows)
+                    for j in range(3):
+                        put(i, j, pts @ (K[i] @ F[j]).T, rows)
+            at += n_geoms
+            pad_at += self.n_pad_points
+            for pts, pos in ((ch["knuckle_pts"], ch["k_pos"]), (ch["inner_pts"], ch["i_pos"])):
+                rows = slice(at, at + pts.shape[1])
+                put(0, 0, pos.expand(pts.shape[1], 3), rows)
+                for i in range(3):
+                    put(i, 0, pts[i], rows)
+                at += pts.shape[1]
+        return terms
 
     def points(self, width: torch.Tensor | float) -> tuple[torch.Tensor, torch.Tensor]:
         """(surface (N, 3), pads (2, 50, 3)) at ``width``, TCP frame; one linkage evaluation.
@@ -147,17 +187,9 @@ class GripperGeometry:
         Surface order: the housing, then per finger its finger boxes, outer knuckle, inner knuckle.
         """
         theta = driver_angle(torch.as_tensor(width, dtype=torch.float64))
-        coef = torch.stack([torch.ones_like(theta), torch.sin(theta), 1 - torch.cos(theta)])
-        mix = lambda terms: (coef.reshape(3, *([1] * (terms.dim() - 1))) * terms).sum(0)  # noqa: E731
-        surface, pads = [self._housing], []
-        for ch, n_geoms in zip(self._chains, self._n_geoms):
-            R_k = mix(ch["k_terms"])  # the outer knuckle (driver) body, TCP frame
-            R_f = R_k @ mix(ch["f_terms"])  # the finger turns on the knuckle's end
-            p_f = ch["k_pos"] + R_k @ ch["f_pos"]
-            finger = ch["f_points"] @ R_f.T + p_f
-            surface += [finger[:n_geoms], mix(ch["knuckle_pts"]) + ch["k_pos"], mix(ch["inner_pts"]) + ch["i_pos"]]
-            pads.append(finger[n_geoms:])
-        return torch.cat(surface), torch.stack(pads)
+        c = torch.stack([torch.ones_like(theta), torch.sin(theta), 1 - torch.cos(theta)])
+        every = torch.einsum("ab,abnj->nj", c[:, None] * c[None, :], self._terms)
+        return every[: self.n_surface_points], every[self.n_surface_points :].reshape(2, self.n_pad_points, 3)
 
     def surface_points(self, width: torch.Tensor | float) -> torch.Tensor:
         """(N, 3) points on the housing, finger, pad and knuckle boxes, TCP frame, metres."""

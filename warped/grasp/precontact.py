@@ -29,9 +29,11 @@ import torch
 
 from warped.errors import ConfigError
 from warped.grasp.adam import DecayingAdam
-from warped.grasp.fixtures import NO_COLLIDERS, SceneColliders
+from warped.grasp.fixtures import FIXTURE_CLEARANCE_M, NO_COLLIDERS, SceneColliders
 from warped.grasp.gripper_geometry import GripperGeometry
-from warped.grasp.sdf import SdfGrid, trilinear
+from warped.grasp.point_clusters import PointClusters, PosedPoints, cluster_points, near_pairs
+from warped.grasp.rigid_penetration import rigid_penetration
+from warped.grasp.sdf import SdfGrid
 
 # --- torch SO(3) helpers shared by the two optimisations ---------------------------------
 
@@ -93,7 +95,6 @@ def partway_rotation(Ra: torch.Tensor, Rb: torch.Tensor, a: float) -> torch.Tens
 
 def penetration(
     grid: SdfGrid,
-    values: torch.Tensor,
     T_obj_inv: torch.Tensor,
     points: torch.Tensor,
     clearance: float | torch.Tensor = 0.0,
@@ -104,11 +105,8 @@ def penetration(
 
     ``T_obj_inv`` (..., 4, 4) maps the base frame into the object frame of each pose.
     """
-    from warped.grasp.sdf import trilinear
-
     p_obj = points @ T_obj_inv[..., :3, :3].transpose(-1, -2) + T_obj_inv[..., None, :3, 3]
-    d = trilinear(values, grid.origin, grid.spacing, p_obj)
-    return torch.relu(clearance - d).sum(-1)
+    return torch.relu(clearance - grid.query(p_obj)).sum(-1)
 
 
 #: Clearance (m) the gripper keeps above the resting surface: the twin's table is a hard
@@ -132,16 +130,40 @@ ACTIVE_REFRESH = 20
 ACTIVE_BAND_M = 0.03
 
 
-def near_points(
-    grid: SdfGrid, values: torch.Tensor, T_inv: torch.Tensor, pts_tcp: torch.Tensor, R: torch.Tensor, p: torch.Tensor
-) -> torch.Tensor:
-    """(K, N) bool: gripper points within ACTIVE_BAND_M of the object at poses (R, p)."""
-    from warped.grasp.sdf import trilinear
+#: How much the SDF grid's distance can change between two points, per metre between them
+#: (trilinear interpolation of 1-Lipschitz samples: at most sqrt(3)), and its slack, m (the
+#: far-field values are upper bounds, up to 3.4 mm over: ``warped.grasp.sdf``): for the
+#: clusters' screening (:mod:`warped.grasp.point_clusters`).
+SDF_LIPSCHITZ, SDF_SLACK_M = float(np.sqrt(3.0)), 0.005
 
-    with torch.no_grad():
-        pts = pts_tcp @ R.transpose(-1, -2) + p[:, None, :]
-        p_obj = pts @ T_inv[:, :3, :3].transpose(-1, -2) + T_inv[:, None, :3, 3]
-        return trilinear(values, grid.origin, grid.spacing, p_obj) < ACTIVE_BAND_M
+
+def near_points(
+    grid: SdfGrid,
+    T_inv: np.ndarray,
+    pts_tcp: np.ndarray,
+    R: np.ndarray,
+    p: np.ndarray,
+    clusters: PointClusters | None = None,
+    band: float = ACTIVE_BAND_M,
+) -> np.ndarray:
+    """(K, N) bool: gripper points ``pts_tcp`` (N, 3) within ``band`` (m) of the object at
+    the K TCP poses (R (K, 3, 3), p (K, 3)); ``T_inv`` (K, 4, 4): base -> object frame.
+    ``clusters``: of ``pts_tcp`` (default: made here)."""
+    A = T_inv[:, :3, :3] @ R  # straight into the object frame
+    b = np.einsum("kij,kj->ki", T_inv[:, :3, :3], p) + T_inv[:, :3, 3]
+    posed = PosedPoints(pts_tcp, A, b)
+    pose, v, _ = near_object_points(grid, posed, cluster_points(pts_tcp) if clusters is None else clusters, band)
+    mask = np.zeros((posed.n_poses, posed.n_points), dtype=bool)
+    mask[pose, v] = True
+    return mask
+
+
+def near_object_points(
+    grid: SdfGrid, points: PosedPoints, clusters: PointClusters, band: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(pose, point, distance) of ``points`` (posed in the object frame) nearer than
+    ``band`` (m) to the object (:func:`warped.grasp.point_clusters.near_pairs`)."""
+    return near_pairs(points, clusters, lambda pose, x: grid.query_np(x), band, SDF_LIPSCHITZ, SDF_SLACK_M)
 
 
 # --- the optimisation -------------------------------------------------------------------
@@ -252,8 +274,9 @@ def optimise_precontact(
     R_end = torch.as_tensor(T_grasp[:3, :3], dtype=dt)
     p_end = torch.as_tensor(T_grasp[:3, 3], dtype=dt)
     T_inv = torch.as_tensor(np.linalg.inv(T_obj), dtype=dt)
-    values = grid.torch_values()
     pts_tcp = geometry.surface_points(width).detach()  # (N, 3): the width is fixed here
+    pts_np = pts_tcp.numpy()
+    clusters = cluster_points(pts_np)
     # Weights over the K free keyframes plus the fixed grasp keyframe; the grasp's own
     # term is constant and dropped.
     w = torch.as_tensor(funnel_weights(K + 1, config.w_min, config.w_max)[:K], dtype=dt)
@@ -268,7 +291,7 @@ def optimise_precontact(
     T_inv_chk = torch.cat([T_inv] + [T_inv[seg]] * len(config.between_keys))
     n_chk = T_inv_chk.shape[0]
     n_pts = pts_tcp.shape[0]
-    everything = torch.ones(n_chk, n_pts, dtype=torch.bool)
+    everything = np.ones((n_chk, n_pts), dtype=bool)
 
     def checked(R: torch.Tensor, p: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(M, 3, 3), (M, 3): the keyframes, then the points ``between_keys`` of the way from
@@ -284,41 +307,44 @@ def optimise_precontact(
     with torch.no_grad():
         _, p_chk0 = checked(R_hat, p_hat)
         margin = config.clearance_m * ((p_chk0 - p_end).norm(dim=-1) / CLEARANCE_TAPER_M).clamp(max=1.0)
+    margin_np = margin.numpy()
 
     def losses(
-        active: torch.Tensor = everything, scene_pairs: tuple[torch.Tensor, torch.Tensor] | None = None
+        active: np.ndarray = everything, scene_pairs: tuple[torch.Tensor, torch.Tensor] | None = None
     ) -> dict[str, torch.Tensor]:
-        """The loss terms; collisions on the ``active`` (checked pose, point) pairs and on the
-        scene's ``scene_pairs`` (flat checked-pose x point index, primitive; None: all)."""
+        """The loss terms; collisions on the ``active`` (checked pose, point) pairs ((n_chk,
+        N) bool) and on the scene's ``scene_pairs`` (flat checked-pose x point index,
+        primitive; None: all)."""
         R = R_hat @ so3_exp_t(d_r)
         p = p_hat + d_p
         funnel = (
             w * ((d_p * d_p).sum(-1) + config.funnel_rotation_weight * so3_angle_sq(R_hat.transpose(-1, -2) @ R))
         ).sum()
         R_chk, p_chk = checked(R, p)
-        k_idx, v_idx = torch.nonzero(active, as_tuple=True)
-        if k_idx.numel():
-            # Straight into each checked pose's object frame (one (3, 3) and offset per pose),
-            # as elementwise products: a batched product of 3-vectors costs far more here.
-            A = T_inv_chk[:, :3, :3] @ R_chk
-            b = (T_inv_chk[:, :3, :3] @ p_chk[..., None])[..., 0] + T_inv_chk[:, :3, 3]
-            p_obj = (A[k_idx] * pts_tcp[v_idx, None, :]).sum(-1) + b[k_idx]
-            col = torch.relu(margin[k_idx] - trilinear(values, grid.origin, grid.spacing, p_obj)).sum()
-        else:
-            col = torch.zeros((), dtype=dt)
+        # Straight into each checked pose's object frame: one (3, 3) and offset per pose.
+        k_idx, v_idx = np.nonzero(active)
+        A = T_inv_chk[:, :3, :3] @ R_chk
+        b = (T_inv_chk[:, :3, :3] @ p_chk[..., None])[..., 0] + T_inv_chk[:, :3, 3]
+        col = rigid_penetration(A, b, pts_tcp, k_idx, v_idx, grid.distance_and_gradient, margin_np[k_idx])
         if table_z is None:
             table = torch.zeros((), dtype=dt)
         else:  # only the heights matter: row 2 of each rotation
             z = R[:, 2, :] @ pts_tcp.T + p[:, 2:3]
             table = torch.relu(table_z + TABLE_CLEARANCE_M - z).sum()
-        if scene.empty:
-            pass
-        elif scene_pairs is None:
-            table = table + scene.penetration(pts_tcp @ R_chk.transpose(-1, -2) + p_chk[:, None, :]).sum()
-        elif scene_pairs[0].numel():
-            k_idx, v_idx = scene_pairs[0] // n_pts, scene_pairs[0] % n_pts
-            pts = (R_chk[k_idx] * pts_tcp[v_idx, None, :]).sum(-1) + p_chk[k_idx]
-            table = table + scene.pair_penetration(pts, scene_pairs[1])
+        if not scene.empty:
+            if scene_pairs is None:  # every pair that can count now
+                posed = PosedPoints(pts_np, R_chk.detach().numpy(), p_chk.detach().numpy())
+                scene_pairs = scene.near_pairs(posed, FIXTURE_CLEARANCE_M)
+            flat, prim = scene_pairs[0].numpy(), scene_pairs[1].numpy()
+            table = table + rigid_penetration(
+                R_chk,
+                p_chk,
+                pts_tcp,
+                flat // n_pts,
+                flat % n_pts,
+                lambda x: scene.distance_and_gradient(x, prim),
+                FIXTURE_CLEARANCE_M,
+            )
         R_all = torch.cat([R, R_end[None]])
         p_all = torch.cat([p, p_end[None]])
         smooth = ((p_all[1:] - p_all[:-1]) ** 2).sum() + so3_angle_sq(R_all[:-1].transpose(-1, -2) @ R_all[1:]).sum()
@@ -341,9 +367,10 @@ def optimise_precontact(
         if it % ACTIVE_REFRESH == 0:
             with torch.no_grad():
                 R_chk, p_chk = checked(R_hat @ so3_exp_t(d_r), p_hat + d_p)
-                active = near_points(grid, values, T_inv_chk, pts_tcp, R_chk, p_chk)
+                R_np, p_np = R_chk.numpy(), p_chk.numpy()
+                active = near_points(grid, T_inv_chk.numpy(), pts_np, R_np, p_np, clusters)
                 if not scene.empty:
-                    scene_pairs = scene.near_pairs(pts_tcp @ R_chk.transpose(-1, -2) + p_chk[:, None, :], ACTIVE_BAND_M)
+                    scene_pairs = scene.near_pairs(PosedPoints(pts_np, R_np, p_np), ACTIVE_BAND_M)
         opt.zero_grad()
         losses(active, scene_pairs)["total"].backward()
         opt.step()

@@ -1,10 +1,11 @@
-"""Signed distance of points to an object mesh: a cached grid, trilinear in torch.
+"""Signed distance of points to an object mesh: a cached grid, read by trilinear interpolation.
 
 The TSDF collision loss (paper eq. obj_col) needs the object's signed distance at the
 gripper's points, with gradients. A grid over the mesh's bounds plus a margin is
 computed once per mesh (keyed by a hash of its vertices and faces and the grid
 settings, cached under ``warped.paths.cache_dir()/sdf``) and read by trilinear
-interpolation, which is differentiable in the query points.
+interpolation, with its gradient in closed form (numpy; ``SdfGrid.query`` is the
+differentiable torch view, :mod:`warped.grasp.rigid_penetration`).
 
 How the grid is built, with numpy/scipy only (trimesh's exact proximity queries need
 rtree, which is not installed):
@@ -29,6 +30,7 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -56,40 +58,64 @@ MIN_EXTENT_M = 1e-3
 class SdfGrid:
     """A signed distance grid: ``values[i, j, k]`` at ``origin + spacing * (i, j, k)``.
 
-    Negative inside the object, metres, in the mesh's (object) frame.
+    Negative inside the object, metres, in the mesh's (object) frame. Read by trilinear
+    interpolation; outside the grid, the value at the nearest grid point plus the distance
+    to the grid box.
     """
 
     origin: np.ndarray  # (3,)
     spacing: float
     values: np.ndarray  # (nx, ny, nz)
 
-    def torch_values(self) -> torch.Tensor:
-        return torch.as_tensor(self.values, dtype=torch.float64)
+    @cached_property
+    def _flat(self) -> np.ndarray:
+        return np.ascontiguousarray(self.values, dtype=np.float64).reshape(-1)
 
     def query(self, points: torch.Tensor) -> torch.Tensor:
-        """Signed distance (N,) at ``points`` (N, 3), object frame, metres; differentiable."""
-        return trilinear(self.torch_values(), self.origin, self.spacing, points)
+        """Signed distance (...,) at ``points`` (..., 3), object frame, metres; differentiable."""
+        from warped.grasp.rigid_penetration import distance_op
+
+        return distance_op(points, self.distance_and_gradient)
 
     def query_np(self, points: np.ndarray) -> np.ndarray:
-        with torch.no_grad():
-            return self.query(torch.as_tensor(np.asarray(points, float))).numpy()
+        """Signed distance (...,) at ``points`` (..., 3), object frame, metres."""
+        pts = np.asarray(points, float)
+        return self._interpolate(pts.reshape(-1, 3), False)[0].reshape(pts.shape[:-1])
 
+    def distance_and_gradient(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(Q,) signed distances and (Q, 3) their gradients at ``points`` (Q, 3), object frame."""
+        d, g = self._interpolate(np.asarray(points, float), True)
+        return d, g  # type: ignore[return-value]
 
-def trilinear(values: torch.Tensor, origin: np.ndarray, spacing: float, points: torch.Tensor) -> torch.Tensor:
-    """Trilinear interpolation of a grid at ``points`` (..., 3); outside, clamp + distance to the box.
-
-    Uses ``grid_sample`` (one fused, differentiable op: eight gathers per point in
-    Python-level torch cost 10x more on this CPU).
-    """
-    shape = torch.tensor(values.shape, dtype=points.dtype)
-    u = (points - torch.as_tensor(origin, dtype=points.dtype)) / spacing
-    hi = shape - 1
-    uc = torch.minimum(torch.maximum(u, torch.zeros_like(u)), hi)
-    outside = torch.linalg.norm((u - uc) * spacing, dim=-1)
-    # grid_sample's last axis is (W, H, D) = our (z, y, x), normalised to [-1, 1].
-    g = (2 * uc / hi - 1).flip(-1).reshape(1, -1, 1, 1, 3).to(values.dtype)
-    d = torch.nn.functional.grid_sample(values[None, None], g, mode="bilinear", align_corners=True)
-    return d.reshape(points.shape[:-1]).to(points.dtype) + outside
+    def _interpolate(self, x: np.ndarray, with_gradient: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        shape = np.asarray(self.values.shape)
+        hi = shape - 1
+        u = (x - self.origin) / self.spacing
+        uc = np.clip(u, 0.0, hi)
+        off = (u - uc) * self.spacing  # beyond the box: the distance to it adds on
+        outside = np.sqrt((off * off).sum(-1))
+        i0 = np.minimum(np.floor(uc).astype(np.int64), np.maximum(hi - 1, 0))
+        f = uc - i0
+        sx, sy = shape[1] * shape[2], shape[2]
+        base = i0[:, 0] * sx + i0[:, 1] * sy + i0[:, 2]
+        v = self._flat
+        c000, c001, c010, c011 = v[base], v[base + 1], v[base + sy], v[base + sy + 1]
+        c100, c101, c110, c111 = v[base + sx], v[base + sx + 1], v[base + sx + sy], v[base + sx + sy + 1]
+        fx, fy, fz = f[:, 0], f[:, 1], f[:, 2]
+        c00, c01 = c000 + fx * (c100 - c000), c001 + fx * (c101 - c001)
+        c10, c11 = c010 + fx * (c110 - c010), c011 + fx * (c111 - c011)
+        c0, c1 = c00 + fy * (c10 - c00), c01 + fy * (c11 - c01)
+        d = c0 + fz * (c1 - c0) + outside
+        if not with_gradient:
+            return d, None
+        gx = (1 - fz) * ((1 - fy) * (c100 - c000) + fy * (c110 - c010)) + fz * (
+            (1 - fy) * (c101 - c001) + fy * (c111 - c011)
+        )
+        gy = (1 - fz) * (c10 - c00) + fz * (c11 - c01)
+        g = np.stack([gx, gy, c1 - c0], -1) / self.spacing
+        g = np.where((u > 0.0) & (u < hi), g, 0.0)  # clamped axes: the grid's value stays
+        g += np.divide(off, outside[:, None], out=np.zeros_like(off), where=outside[:, None] > 0)
+        return d, g
 
 
 def check_mesh(mesh: "trimesh.Trimesh", name: str) -> None:

@@ -16,11 +16,11 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-import torch
 
 from warped.grasp.fixtures import NO_COLLIDERS, SceneColliders
 from warped.grasp.gripper_geometry import GripperGeometry
-from warped.grasp.precontact import PrecontactConfig, PrecontactResult, optimise_precontact
+from warped.grasp.point_clusters import PosedPoints, cluster_points
+from warped.grasp.precontact import PrecontactConfig, PrecontactResult, near_object_points, optimise_precontact
 from warped.grasp.sdf import SdfGrid
 from warped.retarget.keyframes import interpolate_se3
 
@@ -29,6 +29,10 @@ from warped.retarget.keyframes import interpolate_se3
 CHECK_PER_INTERVAL = 9
 #: Where the checked optimisation also looks between two keyframes.
 BETWEEN_KEYS = (1.0 / 3.0, 2.0 / 3.0)
+
+
+#: path_clearance is exact below this clearance (m); above it, a lower bound at least this large.
+EXACT_BELOW_M = 0.01
 
 
 def path_clearance(
@@ -43,27 +47,29 @@ def path_clearance(
     """(M,) the smallest signed distance (m) of the gripper's surface to the object, or to
     the scene's other objects where that one is below 0, at M samples of the spline through
     ``T_key`` (K, 4, 4) at ``t_key`` (K,), the last sample at the last key; each sample in
-    the object pose ``T_obj`` (K, 4, 4) of the key before it."""
+    the object pose ``T_obj`` (K, 4, 4) of the key before it. Exact below
+    :data:`EXACT_BELOW_M`; where the gripper is farther, a value at least that large (the
+    far point clusters are never queried: :mod:`warped.grasp.point_clusters`)."""
     n = len(t_key)
     t = np.linspace(t_key[0], t_key[-1], (n - 1) * CHECK_PER_INTERVAL + 1)
     dense = interpolate_se3(t_key, T_key, t)
     which = np.clip(np.searchsorted(t_key, t, side="right") - 1, 0, n - 1)
     pts = geometry.surface_points(width).numpy()  # (N, 3), TCP frame
-    world = np.einsum("mij,nj->mni", dense[:, :3, :3], pts) + dense[:, None, :3, 3]
-    T_inv = np.linalg.inv(T_obj[which])
-    local = np.einsum("mij,mnj->mni", T_inv[:, :3, :3], world) + T_inv[:, None, :3, 3]
-    clear = grid.query_np(local.reshape(-1, 3)).reshape(len(t), -1).min(axis=1)
+    clusters = cluster_points(pts)
+    T_in_obj = np.linalg.inv(T_obj[which]) @ dense  # the TCP in the object frame
+    in_object = PosedPoints(pts, T_in_obj[:, :3, :3], T_in_obj[:, :3, 3])
+    pose, _, d = near_object_points(grid, in_object, clusters, EXACT_BELOW_M)
+    clear = np.full(len(t), EXACT_BELOW_M)
+    np.minimum.at(clear, pose, d)
     if scene.empty:
         return clear
     # The scene's distance only where it is under 0 matters (the retry's test): exact on the
     # pairs of a point and a primitive nearer than that, ignored elsewhere.
-    i, b = scene.near_pairs(torch.as_tensor(world), 0.0)
-    pts = torch.as_tensor(world.reshape(-1, 3))
-    with torch.no_grad():
-        d = torch.full((pts.shape[0],), np.inf, dtype=pts.dtype).scatter_reduce_(
-            0, i, scene.distances(pts[i], b), "amin"
-        )
-    return np.minimum(clear, d.reshape(len(t), -1).min(-1).values.numpy())
+    world = PosedPoints(pts, dense[:, :3, :3], dense[:, :3, 3])
+    i, b = (x.numpy() for x in scene.near_pairs(world, 0.0))
+    pose, v = i // pts.shape[0], i % pts.shape[0]
+    np.minimum.at(clear, pose, scene.distances_np(world.at(pose, v), b))
+    return clear
 
 
 def plan_approach(

@@ -43,9 +43,11 @@ import torch
 from warped.errors import ConfigError
 from warped.formats.robot_demo import MAX_WIDTH_M
 from warped.grasp.adam import DecayingAdam
-from warped.grasp.fixtures import NO_COLLIDERS, SceneColliders
+from warped.grasp.fixtures import FIXTURE_CLEARANCE_M, NO_COLLIDERS, SceneColliders
 from warped.grasp.gripper_geometry import GripperGeometry
-from warped.grasp.precontact import ACTIVE_BAND_M, near_points, penetration, so3_exp_t, table_penetration
+from warped.grasp.point_clusters import PosedPoints
+from warped.grasp.precontact import ACTIVE_BAND_M, near_points, so3_exp_t, table_penetration
+from warped.grasp.rigid_penetration import rigid_penetration
 from warped.grasp.sdf import SdfGrid
 
 if TYPE_CHECKING:
@@ -271,14 +273,13 @@ def refine_grasp(
     else:
         C_sets = [torch.as_tensor(contacts.reshape(-1, 3), dtype=dt)]
     T_inv = torch.as_tensor(np.linalg.inv(T_obj), dtype=dt)
-    values = grid.torch_values()
     d_p = torch.zeros(3, dtype=dt, requires_grad=True)
     d_r = torch.zeros(3, dtype=dt, requires_grad=True)
     # The width in metres (so one lr fits pose and width), clamped to the stroke.
     z_w = torch.tensor(float(np.clip(width_init, 0.0, MAX_WIDTH_M)), dtype=dt, requires_grad=True)
 
     def losses(
-        active: torch.Tensor | None = None, scene_pairs: tuple[torch.Tensor, torch.Tensor] | None = None
+        active: np.ndarray | None = None, scene_pairs: tuple[torch.Tensor, torch.Tensor] | None = None
     ) -> dict[str, torch.Tensor]:
         """The loss terms; the collision term on the surface points ``active`` (indices) and
         the scene's on ``scene_pairs`` (point index, primitive); None: all."""
@@ -294,15 +295,24 @@ def refine_grasp(
                 [torch.cdist(pads[k], C).min(dim=1).values.pow(2).mean() for k, C in enumerate(C_sets)]
             ).mean()
         surface_base = surface @ R.T + p
-        near = surface_base if active is None else surface_base.index_select(0, active)
-        col = penetration(grid, values, T_inv, near)
+        # The object's term in its own frame: one pose, the points moving with the width.
+        A, b = T_inv[:3, :3] @ R, T_inv[:3, :3] @ p + T_inv[:3, 3]
+        near = np.arange(surface.shape[0]) if active is None else active
+        col = rigid_penetration(A[None], b[None], surface, np.zeros_like(near), near, grid.distance_and_gradient)
         table = table_penetration(surface_base, table_z)
-        if scene.empty:
-            pass
-        elif scene_pairs is None:
-            table = table + scene.penetration(surface_base)
-        else:
-            table = table + scene.pair_penetration(surface_base.index_select(0, scene_pairs[0]), scene_pairs[1])
+        if not scene.empty:
+            if scene_pairs is None:  # every pair that can count now
+                scene_pairs = scene.near_pairs(surface_base.detach()[None].numpy(), FIXTURE_CLEARANCE_M)
+            v, prim = scene_pairs[0].numpy(), scene_pairs[1].numpy()
+            table = table + rigid_penetration(
+                R[None],
+                p[None],
+                surface,
+                np.zeros_like(v),
+                v,
+                lambda x: scene.distance_and_gradient(x, prim),
+                FIXTURE_CLEARANCE_M,
+            )
         total = (
             config.lambda_contact * contact
             + config.lambda_width * g
@@ -325,10 +335,11 @@ def refine_grasp(
         if it % ACTIVE_REFRESH == 0:  # only points near the object can enter it before the next refresh
             with torch.no_grad():
                 R, p = R0 @ so3_exp_t(d_r), p0 + d_p
-                surface_tcp = geometry.surface_points(z_w.clamp(0.0, MAX_WIDTH_M))
-                active = torch.nonzero(near_points(grid, values, T_inv[None], surface_tcp, R[None], p[None])[0])[:, 0]
+                surface_tcp = geometry.surface_points(z_w.clamp(0.0, MAX_WIDTH_M)).numpy()
+                R_np, p_np = R.numpy(), p.numpy()
+                active = np.flatnonzero(near_points(grid, T_inv.numpy()[None], surface_tcp, R_np[None], p_np[None])[0])
                 if not scene.empty:
-                    scene_pairs = scene.near_pairs((surface_tcp @ R.T + p)[None], ACTIVE_BAND_M)
+                    scene_pairs = scene.near_pairs(PosedPoints(surface_tcp, R_np[None], p_np[None]), ACTIVE_BAND_M)
         opt.zero_grad()
         losses(active, scene_pairs)["total"].backward()
         opt.step()

@@ -134,10 +134,12 @@ def perception_objects(
 
 #: Registration of a perception mesh onto the task asset's: points sampled on each, the
 #: trimmed share of the worst matches (a reconstruction's bulges and caps), ICP iterations
-#: per start and in the final refinement, and the largest RMS residual (a fraction of the
-#: asset's size) that counts as found.
+#: for every start, then for the best few of them, and in the final refinement, and the
+#: largest RMS residual (a fraction of the asset's size) that counts as found.
 REG_POINTS, REG_FINAL_POINTS, REG_KEEP = 400, 2000, 0.9
-REG_ITERS, REG_FINAL_ITERS, REG_MAX_RMS_FRAC = 15, 40, 0.06
+REG_SCREEN_ITERS, REG_SCREEN_KEEP, REG_ITERS, REG_FINAL_ITERS, REG_MAX_RMS_FRAC = 5, 10, 15, 40, 0.06
+#: ICP stops early once a step moves the points less than this, m (converged).
+REG_STEP_TOL_M = 1e-7
 
 
 def register_to_asset(vertices: np.ndarray, faces: np.ndarray, asset_mesh: object) -> tuple[np.ndarray, float]:
@@ -146,8 +148,9 @@ def register_to_asset(vertices: np.ndarray, faces: np.ndarray, asset_mesh: objec
 
     Starts from the 24 proper rotations that map the mesh's principal axes onto the asset's
     (every axis order and sign), each refined by a few trimmed point-to-point ICP steps;
-    the best is refined with more points. A symmetric object (a can, a bottle) leaves its
-    turn about its axis to the start: any is as good, for the twin and for the task.
+    the best few go on for more steps, and the best of those is refined with more points.
+    A symmetric object (a can, a bottle) leaves its turn about its axis to the start: any
+    is as good, for the twin and for the task.
     """
     import trimesh
     from scipy.spatial import cKDTree
@@ -162,15 +165,15 @@ def register_to_asset(vertices: np.ndarray, faces: np.ndarray, asset_mesh: objec
     Vq = np.linalg.svd(Q - cq, full_matrices=False)[2].T
     Vp[:, 2] *= np.sign(np.linalg.det(Vp))  # proper rotations: R below is one too
     Vq[:, 2] *= np.sign(np.linalg.det(Vq))
-    best = (np.inf, np.eye(4))
+    starts = []
     for S in _signed_permutations():
         R = Vq @ S @ Vp.T
-        A = make_pose(R, cq - R @ cp)
-        A, rms = _icp(P, tree, Q, A, REG_ITERS)
-        if rms < best[0]:
-            best = (rms, A)
-    A, rms = _icp(P_all, tree, Q, best[1], REG_FINAL_ITERS)
-    return A, rms
+        starts.append(_icp(P, tree, Q, make_pose(R, cq - R @ cp), REG_SCREEN_ITERS))
+    # Most starts sit in a wrong minimum after a few steps already: only the best go on.
+    starts.sort(key=lambda start: start[1])
+    refined = [_icp(P, tree, Q, A, REG_ITERS - REG_SCREEN_ITERS) for A, _ in starts[:REG_SCREEN_KEEP]]
+    best = min(refined, key=lambda start: start[1])
+    return _icp(P_all, tree, Q, best[0], REG_FINAL_ITERS)
 
 
 def _signed_permutations() -> list[np.ndarray]:
@@ -188,7 +191,8 @@ def _signed_permutations() -> list[np.ndarray]:
 
 
 def _icp(P: np.ndarray, tree: object, Q: np.ndarray, A: np.ndarray, iters: int) -> tuple[np.ndarray, float]:
-    """Trimmed point-to-point ICP of points P (N, 3) onto Q from A; (A, RMS of the kept matches)."""
+    """Trimmed point-to-point ICP of points P (N, 3) onto Q from A; (A, RMS of the kept matches).
+    Stops early where a step no longer moves the points (REG_STEP_TOL_M)."""
     keep = max(3, int(REG_KEEP * len(P)))
     rms = np.inf
     for _ in range(iters):
@@ -201,5 +205,8 @@ def _icp(P: np.ndarray, tree: object, Q: np.ndarray, A: np.ndarray, iters: int) 
         U, _, Vt = np.linalg.svd((x - mx).T @ (y - my))
         D = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ U.T))])
         R = Vt.T @ D @ U.T
-        A = make_pose(R, my - R @ mx) @ A
+        step = make_pose(R, my - R @ mx)
+        A = step @ A
+        if np.abs(transform_points(step, x) - x).max() < REG_STEP_TOL_M:
+            break
     return A, rms
