@@ -49,7 +49,7 @@ def test_no_pair_still_gives_a_zero_in_the_graph() -> None:
         R, torch.zeros(1, 3, dtype=torch.float64), torch.zeros(5, 3, dtype=torch.float64), [], [], _sphere_distance
     )
     out.backward()
-    assert float(out) == 0.0 and float(R.grad.abs().sum()) == 0.0
+    assert float(out.detach()) == 0.0 and float(R.grad.abs().sum()) == 0.0
 
 
 def test_the_cluster_screen_finds_every_point_brute_force_finds() -> None:
