@@ -74,6 +74,7 @@ from warped.retarget.object_frames import perception_objects
 from warped.retarget.track_prep import (
     denoise_objects,
     grasp_keypoints,
+    keep_above_table,
     rest_on_table,
     retreat_poses,
     smooth_tcp,
@@ -113,6 +114,10 @@ class RetargetConfig:
             wiping stroke) failed 3 of 3 noise-free wipe_brush demos in the twin, whose
             wiping predicate is tight.
         static_smooth_frames: Gaussian sigma (frames) on the other objects' poses.
+        object_fade_frames: frames (human time) over which the manipulated object's rest
+            corrections fade into its motion after t_s and before t_e
+            (:func:`~warped.retarget.track_prep.denoise_objects`); a tracker's pose error
+            stays correlated over about 0.3 s.
         grasp_window_frames: frames from t_s over which the hand keypoints, in the
             object's frame, are averaged for the grasp (the hand holds the object rigidly
             then, so the window only averages the tracker's errors).
@@ -137,6 +142,7 @@ class RetargetConfig:
     hand_position_smooth_frames: float = 0.0
     object_smooth_frames: float = 0.0
     static_smooth_frames: float = 5.0
+    object_fade_frames: float = 15.0
     grasp_window_frames: int = 10
     retime: bool = True
     gripper_speed_mps: float = field(default_factory=lambda: _slowest_gripper_speed())
@@ -156,6 +162,7 @@ class RetargetConfig:
                 self.hand_position_smooth_frames,
                 self.object_smooth_frames,
                 self.static_smooth_frames,
+                self.object_fade_frames,
             )
             < 0
             or self.grasp_window_frames < 1
@@ -209,7 +216,14 @@ def retarget_track(track: HandObjectTrack | str | Path, config: RetargetConfig =
 
     T_hand_raw, _ = hand_to_tcp(joints)  # for the reach check only: nothing filtered yet
     T_obj, T_man = denoise_objects(
-        T_obj, T_obj_mesh, track.manipulated, cs, config.object_smooth_frames, config.static_smooth_frames
+        T_obj,
+        T_obj_mesh,
+        track.manipulated,
+        cs,
+        config.object_smooth_frames,
+        config.static_smooth_frames,
+        ce,
+        config.object_fade_frames,
     )
 
     mesh = track_object_mesh(track, track.manipulated)
@@ -218,6 +232,7 @@ def retarget_track(track: HandObjectTrack | str | Path, config: RetargetConfig =
     task = get_task(track.task)
     table_z = float(task.table_height)
     rest_dz = rest_on_table(T_obj, T_man, track.manipulated, mesh.vertices, table_z, config.rest_snap_m)
+    table_lift = keep_above_table(T_obj, T_man, track.manipulated, mesh.vertices, table_z, cs)
     scene = task_colliders(task, T_obj, track.manipulated, cs, own_mesh=set(object_meshes))  # the rack, the plate
 
     # 4. The hand must actually reach the object while it moves.
@@ -332,6 +347,7 @@ def retarget_track(track: HandObjectTrack | str | Path, config: RetargetConfig =
         "contact_source": contact_source,
         "object_frames": object_frames,
         "rest_on_table_dz_m": rest_dz,
+        "table_lift_max_m": table_lift,
         "grasp": {
             "width_m": grasp.width,
             "open_width_m": w_open,

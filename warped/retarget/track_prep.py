@@ -12,7 +12,7 @@ from warped.assets.meshes import load_mesh
 from warped.assets.objects import load_object, track_object_mesh
 from warped.errors import RetargetError
 from warped.formats.hand_object_track import ASSET_PREFIX, HandObjectTrack
-from warped.geometry import invert, make_pose, min_jerk, transform_points
+from warped.geometry import invert, make_pose, min_jerk, so3_exp, so3_log, transform_points
 from warped.retarget.smoothing import mean_pose, smooth_points, smooth_poses
 from warped.tasks.registry import get_task
 
@@ -76,37 +76,67 @@ def denoise_objects(
     cs: int,
     object_frames: float,
     static_frames: float,
+    ce: int | None = None,
+    fade_frames: float = 0.0,
 ) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """Object poses with the tracker's errors averaged out where the motion allows.
 
     The manipulated object rests until t_s (that is what the contact rule says), so its
-    poses up to t_s are replaced by their mean; after, a light Gaussian filter. The twin
-    places the object at its first pose and the grasp is computed on the pose at t_s: with
-    raw poses these two differ by the tracker's error (3 mm / 2 deg), and the gripper
-    closes that far off the real object. The others get a wider filter. Filtering is in
-    the objects' own (centred) frames, where a tracker's rotation errors are centred.
+    poses up to t_s are replaced by their mean, and from t_e on (it rests again, placed) by
+    theirs; between, a light Gaussian filter. The twin places the object at its first pose
+    and the grasp is computed on the pose at t_s: with raw poses these two differ by the
+    tracker's error (3 mm / 2 deg), and the gripper closes that far off the real object.
+    The others get a wider filter. Filtering is in the objects' own (centred) frames, where
+    a tracker's rotation errors are centred.
+
+    The tracker's error at t_s does not vanish at t_s + 1: it is correlated over a fraction
+    of a second. Cut to the mean at the rest's edge, the poses would jump by that error at
+    the lift-off (the gripper, following the object, jerks by millimetres just as it
+    takes the load) and at the set-down. So the correction that takes the raw pose at t_s
+    onto the rest's mean (a rigid offset in the object's frame) goes on after t_s and fades
+    out over ``fade_frames`` (cosine); the same, mirrored, before t_e.
 
     Args:
         T_obj: name -> (T, 4, 4) poses of the twin's object frames (base frame).
         T_mesh: name -> (T, 4, 4) poses of the track's mesh frames (base frame).
         object_frames, static_frames: Gaussian widths (frames) of the manipulated object after
             t_s and of the other objects (``RetargetConfig.object_smooth_frames`` / ``static_smooth_frames``).
+        ce: the contact end (None: the object is not taken to rest again).
+        fade_frames: frames over which the rests' corrections fade into the motion.
 
     Returns:
         the filtered T_obj, and the manipulated object's filtered mesh-frame poses.
     """
     out = {}
     for obj, T in T_obj.items():
-        if obj == manipulated:
-            T = T.copy()
-            T[: cs + 1] = mean_pose(T[: cs + 1])
-            out[obj] = smooth_poses(T, object_frames)
-            out[obj][: cs + 1] = T[: cs + 1]  # exactly at rest until t_s
-        else:
+        if obj != manipulated:
             out[obj] = smooth_poses(T, static_frames)
+            continue
+        raw, T = T, T.copy()
+        T[: cs + 1] = mean_pose(raw[: cs + 1])
+        end = len(T) if ce is None else ce
+        T[end:] = mean_pose(raw[end:]) if end < len(T) else T[end:]
+        middle = np.arange(cs + 1, end)
+        if fade_frames > 0 and middle.size:
+            span = min(fade_frames, (end - cs) / 2.0)
+            T[middle] = raw[middle] @ _faded(raw[cs], T[cs], (middle - cs) / span)
+            if end < len(T):
+                T[middle] = T[middle] @ _faded(raw[end], T[end], (end - middle) / span)
+        smoothed = smooth_poses(T, object_frames)
+        smoothed[: cs + 1] = T[: cs + 1]  # exactly at rest until t_s
+        smoothed[end:] = T[end:]
+        out[obj] = smoothed
     # The mesh frame is a fixed right offset of the object frame (twin_object_poses).
     T_obj_from_mesh = invert(T_obj[manipulated][0]) @ T_mesh[manipulated][0]
     return out, out[manipulated] @ T_obj_from_mesh
+
+
+def _faded(raw: np.ndarray, rest: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """(n, 4, 4) the share ``0.5 (1 + cos(pi s))`` (1 at s = 0, 0 from s = 1 on) of the
+    object-frame offset that takes the pose ``raw`` onto ``rest``."""
+    C = invert(raw) @ rest
+    w = 0.5 * (1.0 + np.cos(np.pi * np.clip(s, 0.0, 1.0)))
+    return make_pose(so3_exp(w[:, None] * so3_log(C[:3, :3])[None]), w[:, None] * C[:3, 3])
 
 
 def rest_on_table(
@@ -139,6 +169,36 @@ def rest_on_table(
     T_obj[manipulated][:, 2, 3] += dz
     T_man[:, 2, 3] += dz
     return dz
+
+
+def keep_above_table(
+    T_obj: dict[str, np.ndarray],
+    T_man: np.ndarray,
+    manipulated: str,
+    vertices: np.ndarray,
+    table_z: float,
+    start: int,
+) -> float:
+    """Lift the manipulated object (both frames, in place) from frame ``start`` on wherever
+    its mesh's lowest point is below the table; returns the largest lift, m.
+
+    Why: the tracker's pose error (millimetres, correlated over a fraction of a second)
+    puts a lifted or placed object into the table for a while, and the gripper, which
+    follows the object rigidly, then drives its fingers and the object into the table (in
+    the twin: the fingers or the wrist hit it, or the object is pinned and slips). A rigid
+    object cannot be there; the nearest pose it can take is straight above, touching it.
+
+    Args:
+        T_obj, T_man, vertices, table_z: as for :func:`rest_on_table`.
+        start: the first frame checked (the contact start: before it the object rests).
+    """
+    V = np.asarray(vertices, float)
+    R = T_man[start:, :3, :3]
+    lowest = (R[:, 2, :] @ V.T).min(axis=1) + T_man[start:, 2, 3]  # (T - start,)
+    lift = np.maximum(table_z - lowest, 0.0)
+    T_obj[manipulated][start:, 2, 3] += lift
+    T_man[start:, 2, 3] += lift
+    return float(lift.max()) if lift.size else 0.0
 
 
 def grasp_keypoints(joints: np.ndarray, T_man: np.ndarray, cs: int, ce: int, window: int) -> np.ndarray:
