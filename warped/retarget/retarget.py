@@ -9,8 +9,12 @@ The steps, in order:
 3. Hand -> TCP for every frame (thumb/index tips and MCPs).
 4. Sanity: the tip midpoint must come within ``near_object_m`` of the object's surface
    during contact, else the hand never held the object and no demo is made.
-5. Tracker noise: the manipulated object rests at its mean pose until t_s, the other
-   objects are filtered in time (:func:`~warped.retarget.track_prep.denoise_objects`); the hand keypoints at t_s
+5. Tracker noise: the manipulated object rests at its mean pose until t_s and from t_e on,
+   the corrections fading into the motion between (no jump at the lift-off), the other
+   objects are filtered in time (:func:`~warped.retarget.track_prep.denoise_objects`); it is
+   put on the table where it rests near it and lifted out of it where the errors sink it
+   (:func:`~warped.retarget.track_prep.rest_on_table`,
+   :func:`~warped.retarget.track_prep.keep_above_table`); the hand keypoints at t_s
    are averaged in the object's frame over a short window (:func:`~warped.retarget.track_prep.grasp_keypoints`);
    the hand TCP's rotation is filtered before t_s (:func:`~warped.retarget.track_prep.smooth_tcp`).
    Grasp refinement at ``t_s`` (contact points on the surface facing each pad, the
