@@ -63,3 +63,25 @@ def test_pad_points_sit_a_third_back_along_the_distal_phalanx() -> None:
     pads = pad_points(J)
     np.testing.assert_allclose(pads, [[0.4, -0.02, 0.11], [0.4, 0.02, 0.108]], atol=1e-12)
     np.testing.assert_allclose(pad_points(J, share=0.0), J[[THUMB_TIP, INDEX_TIP]])
+
+
+def test_the_palm_frame_stays_while_the_fingers_pre_shape_and_the_tip_frame_turns() -> None:
+    from warped.geometry import make_pose, rotation_about, rotation_angle
+    from warped.hand import ProceduralHand
+    from warped.retarget.hand_to_tcp import hand_to_tcp, palm_frames
+
+    hand = ProceduralHand()
+    R = rotation_about([0.3, 1.0, 0.2], 0.7)
+    t = np.array([0.4, -0.1, 0.2])
+    poses = []
+    for curl in (0.1, 0.6, 1.1):  # open, pre-shaped, closed: the fingers alone move
+        flex = np.full((5, 3), curl)
+        poses.append(hand.forward(hand.flexion_theta(flex), R_global=R, t_global=t).joints21)
+    palm = palm_frames(np.stack(poses))
+    tips, _ = hand_to_tcp(np.stack(poses))
+    for k in (1, 2):
+        assert np.allclose(palm[k], palm[0], atol=1e-9)
+    assert np.degrees(rotation_angle(tips[0, :3, :3], tips[2, :3, :3])) > 10.0
+    # A rigid move of the whole hand moves the palm frame by exactly that move.
+    moved = palm_frames(poses[0] @ R.T + t)
+    assert np.allclose(moved, make_pose(R, t) @ palm[0], atol=1e-9)

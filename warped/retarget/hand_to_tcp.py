@@ -18,6 +18,10 @@ estimates best (it anchors the hand's global pose).
 end of the finger, not the skin that touches: the pad's centre lies about a third of the
 distal phalanx back from the tip (the pulp's centre, which is the contact centre of a
 pulp pinch) and on the phalanx's palmar side, which in a pinch faces the other finger.
+
+:func:`palm_frames`: a frame on the palm's rigid keypoints (the wrist and the index, middle
+and little MCPs), which the fingers' pre-shaping does not move: the approach before the
+grasp follows it (``retarget`` step 5), not the tips.
 """
 
 from __future__ import annotations
@@ -31,6 +35,8 @@ from warped.hand import INDEX_MCP, INDEX_TIP, THUMB_MCP, THUMB_TIP, WRIST
 _EPS = 1e-9
 #: Keypoints of the joint proximal to each tip (OpenPose order): the thumb's IP, the index's DIP.
 THUMB_IP, INDEX_DIP = 3, 7
+#: The middle and little fingers' MCPs (OpenPose order), for the palm's frame.
+MIDDLE_MCP, LITTLE_MCP = 9, 17
 #: The pad's centre, as a share of the distal phalanx from the tip toward its proximal joint.
 #: The pulp of the distal phalanx spans roughly its distal two thirds, and a pulp pinch
 #: presses its centre (Napier's pulp pinch); tuned within that on the tuning seeds of
@@ -85,3 +91,24 @@ def pad_points(joints: np.ndarray, share: float = PAD_SHARE) -> np.ndarray:
     J = np.asarray(joints, dtype=float)
     tips, prox = J[[THUMB_TIP, INDEX_TIP]], J[[THUMB_IP, INDEX_DIP]]
     return tips + share * (prox - tips)
+
+
+def palm_frames(joints: np.ndarray) -> np.ndarray:
+    """(T, 4, 4) (or (4, 4)) frames on the palm of keypoints ``joints`` (T, 21, 3) or (21, 3):
+    origin at the wrist, x toward the middle finger's MCP, y across the palm (the little
+    finger's MCP toward the index's), z = x cross y.
+
+    The palm is the hand's rigid part: while the fingers open and close on the way to a
+    grasp, the tip-based TCP (:func:`hand_to_tcp`) swings with them: before the grasp it
+    turned 35-116 deg on four tasks' clean synthetic demos (seeds 1302-1304), the palm
+    14-37 deg, most of it the reach's own turn. The palm's keypoints are also 6-8
+    cm apart where the tips are 2: a tracker's keypoint errors turn this frame less.
+    """
+    J = np.asarray(joints, dtype=float)
+    single = J.ndim == 2
+    J = J[None] if single else J
+    x, _ = _unit(J[:, MIDDLE_MCP] - J[:, WRIST])
+    across = J[:, INDEX_MCP] - J[:, LITTLE_MCP]
+    y, _ = _unit(across - np.sum(across * x, axis=-1, keepdims=True) * x)
+    T = make_pose(np.stack([x, y, np.cross(x, y)], axis=-1), J[:, WRIST])
+    return T[0] if single else T

@@ -16,7 +16,9 @@ The steps, in order:
    (:func:`~warped.retarget.track_prep.rest_on_table`,
    :func:`~warped.retarget.track_prep.keep_above_table`); the hand keypoints at t_s
    are averaged in the object's frame over a short window (:func:`~warped.retarget.track_prep.grasp_keypoints`);
-   the hand TCP's rotation is filtered before t_s (:func:`~warped.retarget.track_prep.smooth_tcp`).
+   before t_s the hand TCP moves rigidly with the palm (the tips swing with the fingers'
+   pre-shaping: :func:`~warped.retarget.hand_to_tcp.palm_frames`), its rotation filtered
+   (:func:`~warped.retarget.track_prep.smooth_tcp`).
    Grasp refinement at ``t_s`` (contact points on the surface facing each pad, the
    closing axis turned onto their faces' normals, then width, object and table collision).
 6. Evenly spaced keyframes; the pre-contact ones optimised (funnel, collision, smooth),
@@ -72,7 +74,7 @@ from warped.retarget.grasp_refine import (
     snap_closing_axis,
     surface_samples_with_normals,
 )
-from warped.retarget.hand_to_tcp import hand_to_tcp, pad_points
+from warped.retarget.hand_to_tcp import hand_to_tcp, pad_points, palm_frames
 from warped.retarget.keyframes import interpolate_se3, keyframe_indices
 from warped.retarget.object_frames import perception_objects
 from warped.retarget.track_prep import (
@@ -260,7 +262,11 @@ def retarget_track(track: HandObjectTrack | str | Path, config: RetargetConfig =
     normals_base /= np.linalg.norm(normals_base, axis=1, keepdims=True)  # a scaled mesh frame too
     J_cs = grasp_keypoints(joints, T_man, cs, ce, config.grasp_window_frames)
     T_hand_cs, w_hand_cs = hand_to_tcp(J_cs)
-    T_hand = smooth_tcp(T_hand_raw, T_hand_cs, cs, config.hand_position_smooth_frames, config.hand_smooth_frames)
+    # Before t_s the TCP moves with the palm, as the gripper at the grasp is rigid to it:
+    # the tip-based TCP would turn with the fingers' pre-shaping (hand_to_tcp.palm_frames).
+    T_hand_in = T_hand_raw.copy()
+    T_hand_in[: cs + 1] = palm_frames(joints[: cs + 1]) @ (invert(palm_frames(J_cs)) @ T_hand_cs)
+    T_hand = smooth_tcp(T_hand_in, T_hand_cs, cs, config.hand_position_smooth_frames, config.hand_smooth_frames)
     # The contact points on the surface facing each pad; the hand's closing axis turned onto
     # their faces' normals before the refinement (grasp_refine.snap_closing_axis).
     # Taken around the finger pads (hand_to_tcp.pad_points), not the tip keypoints: a tip
