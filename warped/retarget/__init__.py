@@ -4,7 +4,7 @@ The paper's stage (the method's rows 8, 10-13): contact frames from object motio
 rule, :mod:`warped.geometry.contact`), hand -> TCP (:mod:`.hand_to_tcp`), the pre-contact
 optimisation (:mod:`warped.grasp.precontact`, shared with augmentation), the grasp
 refinement (:mod:`.grasp_refine`), keyframes and their interpolation (:mod:`.keyframes`),
-put together in :mod:`.retarget`.
+put together in :mod:`.retarget` (its settings: :mod:`.config`).
 """
 
 from warped.errors import DegenerateMeshError, HandNotNearObjectError, NoContactError, RetargetError

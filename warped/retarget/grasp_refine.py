@@ -46,9 +46,10 @@ from warped.grasp.adam import DecayingAdam
 from warped.grasp.fixtures import FIXTURE_CLEARANCE_M, NO_COLLIDERS, SceneColliders
 from warped.grasp.gripper_geometry import GripperGeometry
 from warped.grasp.point_clusters import PosedPoints
-from warped.grasp.precontact import ACTIVE_BAND_M, near_points, so3_exp_t, table_penetration
+from warped.grasp.precontact import ACTIVE_BAND_M, near_points, table_penetration
 from warped.grasp.rigid_penetration import rigid_penetration
 from warped.grasp.sdf import SdfGrid
+from warped.grasp.so3_torch import so3_exp_t
 
 if TYPE_CHECKING:
     import trimesh
