@@ -25,8 +25,8 @@ have entered (an infinite error in the medians, not accepted).
 Run: .venv/bin/python eval/bench_retarget.py [--seeds 1004-1033] [--tuning-seeds 1000-1003] [--workers 2] [--quick]
      [--perception]
      [--timing: retargeting alone in one process] [--render: generating + rendering one 10-s demo]
-Time: about 8 s per demo and worker on 2 cores, 12 s with --perception (5 tasks x 34 seeds:
-about 12 min, 18 min); --quick (2 tuning + 2 held-out seeds per task) about 3 min.
+Time: about 8-15 s per demo and worker on 2 cores, 12-22 s with --perception (5 tasks x 34
+seeds with it: 31 min); --quick (2 tuning + 2 held-out seeds per task) about 3 min.
 With --perception each noisy track is retargeted and validated once more with its object's
 mesh replaced by a reconstruction (warped.synth.perception_mesh: remeshed, smoothed, scaled
 per axis, its unseen side missing or filled, at any scale and orientation): acceptance
