@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 if TYPE_CHECKING:
-    from warped.grasp.point_clusters import PosedPoints
+    from warped.grasp.point_clusters import PointClusters, PosedPoints
     from warped.tasks.schema import TaskSpec
 
 #: Clearance (m) kept from the other objects, as from the table
@@ -66,7 +66,7 @@ class SceneColliders:
     def distances_np(self, points: np.ndarray, prim: np.ndarray | slice = slice(None)) -> np.ndarray:
         """:meth:`distances` in numpy, no gradient."""
         pts = np.asarray(points, float)
-        R, p, half, cyl = (a.numpy()[prim] for a in (self.R_inv, self.p_inv, self.half, self.is_cylinder))
+        R, p, half, cyl = self._arrays(prim)
         if isinstance(prim, slice):
             local = np.einsum("bij,...j->...bi", R, pts) + p  # (..., B, 3)
         else:
@@ -76,10 +76,14 @@ class SceneColliders:
     def distance_and_gradient(self, points: np.ndarray, prim: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(Q,) signed distances of ``points`` (Q, 3) to their primitives ``prim`` (Q,) and
         (Q, 3) their gradients, base frame."""
-        R, p, half, cyl = (a.numpy()[prim] for a in (self.R_inv, self.p_inv, self.half, self.is_cylinder))
+        R, p, half, cyl = self._arrays(prim)
         local = np.einsum("qij,qj->qi", R, points) + p
         d, g_local = _local_distance(local, half, cyl, with_gradient=True)
         return d, np.einsum("qij,qi->qj", R, g_local)  # R_inv^T g: back to the base frame
+
+    def _arrays(self, prim: np.ndarray | slice = slice(None)) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(R_inv, p_inv, half, is_cylinder) of the primitives ``prim`` as numpy arrays."""
+        return tuple(a.numpy()[prim] for a in (self.R_inv, self.p_inv, self.half, self.is_cylinder))  # type: ignore[return-value]
 
     def distance(self, points: torch.Tensor) -> torch.Tensor:
         """Signed distance (...,) m of base-frame ``points`` (..., 3) to the nearest primitive
@@ -102,14 +106,18 @@ class SceneColliders:
         return torch.zeros(flat.shape[0], dtype=points.dtype).index_add(0, i // n, depth).reshape(lead)
 
     def near_pairs(
-        self, points: "torch.Tensor | np.ndarray | PosedPoints", band: float
+        self,
+        points: "torch.Tensor | np.ndarray | PosedPoints",
+        band: float,
+        clusters: "PointClusters | None" = None,
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """(flat point index ``k * N + v``, primitive index) of the pairs of ``points``
         (K, N, 3: K poses of N points, or a rigid set at K poses) and primitives closer than
         ``band`` (m): the only pairs :meth:`pair_penetration` can count while no point moves
         ``band - clearance``. Screened pose by pose (each pose's bounding sphere), then by
         clusters of points (:mod:`warped.grasp.point_clusters`; the exact distance is
-        1-Lipschitz): exact distances are taken only near a primitive."""
+        1-Lipschitz): exact distances are taken only near a primitive. ``clusters``: of the
+        points' own frame (default: made here)."""
         from warped.grasp.point_clusters import PosedPoints, cluster_points
 
         if not isinstance(points, PosedPoints):
@@ -118,7 +126,8 @@ class SceneColliders:
         none = torch.zeros(0, dtype=torch.int64)
         if self.empty or K == 0 or N == 0:
             return none, none
-        clusters = cluster_points(points.local.reshape(-1, N, 3)[0])
+        if clusters is None:
+            clusters = cluster_points(points.local.reshape(-1, N, 3)[0])
         centres, radii = points.cluster_bounds(clusters)  # (K, C, 3), (K, C)
         # A pose's sphere: about its clusters' centres' mean, wide enough for every cluster.
         middle = centres.mean(1)

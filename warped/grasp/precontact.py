@@ -281,7 +281,7 @@ def optimise_precontact(
         if not scene.empty:
             if scene_pairs is None:  # every pair that can count now
                 posed = PosedPoints(pts_np, R_chk.detach().numpy(), p_chk.detach().numpy())
-                scene_pairs = scene.near_pairs(posed, FIXTURE_CLEARANCE_M)
+                scene_pairs = scene.near_pairs(posed, FIXTURE_CLEARANCE_M, clusters)
             flat, prim = scene_pairs[0].numpy(), scene_pairs[1].numpy()
             table = table + rigid_penetration(
                 R_chk,
@@ -317,7 +317,7 @@ def optimise_precontact(
                 R_np, p_np = R_chk.numpy(), p_chk.numpy()
                 active = near_points(grid, T_inv_chk.numpy(), pts_np, R_np, p_np, clusters)
                 if not scene.empty:
-                    scene_pairs = scene.near_pairs(PosedPoints(pts_np, R_np, p_np), ACTIVE_BAND_M)
+                    scene_pairs = scene.near_pairs(PosedPoints(pts_np, R_np, p_np), ACTIVE_BAND_M, clusters)
         opt.zero_grad()
         losses(active, scene_pairs)["total"].backward()
         opt.step()
